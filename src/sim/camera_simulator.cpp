@@ -105,6 +105,10 @@ std::string SensorParams::validate() const {
   if (adc_bits < 8 || adc_bits > 16) return "adc_bits must be in 8..16";
   if (bad(k0_dn_per_e)) return "k0_dn_per_e must be finite";
   if (bad(gamma) || gamma <= 0.0) return "gamma must be > 0";
+  if (bad(black_level_dn) || black_level_dn < 0.0 || black_level_dn > std::ldexp(1.0, adc_bits) / 4.0)
+    return "black_level_dn must be in [0, 2^adc_bits / 4]";
+  if (bad(black_residual_dn) || black_residual_dn < 0.0 || black_residual_dn > black_level_dn)
+    return "black_residual_dn must be in [0, black_level_dn]";
   return {};
 }
 
@@ -232,6 +236,18 @@ FrameInfo CameraSimulator::render_next(std::uint8_t* dst, std::ptrdiff_t stride,
 void CameraSimulator::render(const ExposureGain& requested, std::uint64_t noise_seed,
                              std::uint8_t* dst, std::ptrdiff_t stride, PixelFormat fmt,
                              double timestamp_us) const {
+  render_impl(requested, noise_seed, false, dst, stride, fmt, timestamp_us);
+}
+
+void CameraSimulator::render_noiseless(const ExposureGain& requested, std::uint8_t* dst,
+                                       std::ptrdiff_t stride, PixelFormat fmt,
+                                       double timestamp_us) const {
+  render_impl(requested, 0, true, dst, stride, fmt, timestamp_us);
+}
+
+void CameraSimulator::render_impl(const ExposureGain& requested, std::uint64_t noise_seed,
+                                  bool noiseless, std::uint8_t* dst, std::ptrdiff_t stride,
+                                  PixelFormat fmt, double timestamp_us) const {
   const int w = scene_.width;
   const int h = scene_.height;
   const int bpp = bytes_per_pixel(fmt);
@@ -246,10 +262,14 @@ void CameraSimulator::render(const ExposureGain& requested, std::uint64_t noise_
   const double k = s.k0() * std::pow(10.0, v.gain_db / 20.0);  // DN per electron
   const double adc_max = std::ldexp(1.0, s.adc_bits) - 1.0;
 
+  // Black level: the ISP subtracts all but the residual and rescales so that the ADC's
+  // full scale stays white (the usual black-level stage ahead of an ISP's gamma).
+  const double black = s.black_level_dn;
+  const double subtract = black - s.black_residual_dn;
   // Camera response as a table over ADC codes.
   std::vector<std::uint8_t> lut(static_cast<std::size_t>(adc_max) + 1);
   for (std::size_t i = 0; i < lut.size(); ++i) {
-    const double x = static_cast<double>(i) / adc_max;
+    const double x = std::max(0.0, static_cast<double>(i) - subtract) / (adc_max - subtract);
     double y = x;
     if (s.response == ResponseCurve::SRGB) y = srgb_encode(x);
     if (s.response == ResponseCurve::Gamma) y = std::pow(x, 1.0 / s.gamma);
@@ -281,10 +301,22 @@ void CameraSimulator::render(const ExposureGain& requested, std::uint64_t noise_
         } else {
           r = (*rad)[base + static_cast<std::size_t>(c)];
         }
-        double electrons = rng.poisson(r * light * e_us + dark_e);
-        electrons += s.read_noise_e * rng.normal();
-        electrons = std::min(s.full_well_e, std::max(0.0, electrons));
-        const double dn = std::min(adc_max, std::max(0.0, std::round(electrons * k)));
+        const double mu = r * light * e_us + dark_e;
+        double dn;
+        if (noiseless) {
+          dn = std::round(std::min(s.full_well_e, mu) * k + black);
+        } else if (black > 0.0) {
+          // Read noise is a voltage on top of the collected charge: with a pedestal its
+          // negative half reaches the ADC instead of being clipped at 0 electrons.
+          const double charge = std::min(s.full_well_e, rng.poisson(mu));
+          dn = std::round((charge + s.read_noise_e * rng.normal()) * k + black);
+        } else {
+          double electrons = rng.poisson(mu);
+          electrons += s.read_noise_e * rng.normal();
+          electrons = std::min(s.full_well_e, std::max(0.0, electrons));
+          dn = std::round(electrons * k);
+        }
+        dn = std::min(adc_max, std::max(0.0, dn));
         px[c] = lut[static_cast<std::size_t>(dn)];
       }
       if (planes == 1) px[1] = px[2] = px[0];

@@ -39,6 +39,15 @@ struct SensorParams {
                                       // ADC full scale ((2^bits - 1) / full_well)
   ResponseCurve response = ResponseCurve::SRGB;
   double gamma = 2.2;                 // for ResponseCurve::Gamma: out = in^(1/gamma)
+  // Black level (issue 9).  The ADC adds a pedestal of black_level_dn codes before it
+  // clips at 0, so read noise around black is digitised both ways; the ISP then
+  // subtracts (black_level_dn - black_residual_dn), clips at 0 and rescales so that the
+  // ADC's full scale stays white.  0 / 0 (default) is the plain model; a full subtraction
+  // (residual 0) gives the same frames up to rounding; a residual > 0 leaves black
+  // (with its two-sided noise) at that code above 0, as a raw stream or an ISP with a
+  // black target above 0 does.
+  double black_level_dn = 0.0;        // pedestal, ADC codes (0 .. 2^bits / 4)
+  double black_residual_dn = 0.0;     // offset left after subtraction (0 .. black_level_dn)
 
   double k0() const;  // effective K0 in DN/e-
   // Empty when valid, else what is wrong.
@@ -166,6 +175,10 @@ class CameraSimulator {
   // illumination, noise from noise_seed, flicker phase from timestamp_us.
   void render(const ExposureGain& value, std::uint64_t noise_seed, std::uint8_t* dst,
               std::ptrdiff_t stride, PixelFormat fmt, double timestamp_us = 0.0) const;
+  // The same chain with the expected electron count instead of Poisson + read noise
+  // (ADC and 8-bit quantisation kept): the noiseless frame at these settings.
+  void render_noiseless(const ExposureGain& value, std::uint8_t* dst, std::ptrdiff_t stride,
+                        PixelFormat fmt, double timestamp_us = 0.0) const;
 
  private:
   struct Pending {
@@ -181,6 +194,9 @@ class CameraSimulator {
   std::deque<Pending> pending_;
   std::uint64_t last_command_id_ = 0;
   mutable std::vector<float> blur_scratch_;
+  void render_impl(const ExposureGain& value, std::uint64_t noise_seed, bool noiseless,
+                   std::uint8_t* dst, std::ptrdiff_t stride, PixelFormat fmt,
+                   double timestamp_us) const;
 };
 
 }  // namespace nae::sim

@@ -18,15 +18,18 @@ namespace {
 
 constexpr double kMaxExposureUs = 67000.0;
 
-CameraSimulator dim_sim(double white_e_per_us) {
+CameraSimulator dim_sim(double white_e_per_us, const SensorParams& sensor = {}, int width = 160,
+                        int height = 120) {
   SimParams sp;
+  sp.sensor = sensor;
   sp.frame_interval_us = kMaxExposureUs;
   sp.limits.exposure_min_us = 1000.0;
   sp.limits.exposure_max_us = kMaxExposureUs;
-  return CameraSimulator(make_procedural_scene({160, 120, 1, 1, white_e_per_us}), sp);
+  return CameraSimulator(make_procedural_scene({width, height, 1, 1, white_e_per_us}), sp);
 }
 
-SweepResult sweep(double white_e_per_us, MetricKind kind) {
+SweepResult sweep(double white_e_per_us, MetricKind kind, const SensorParams& sensor = {},
+                  int width = 160, int height = 120) {
   MetricParams mp;
   mp.kind = kind;
   QualityMetric metric(mp);
@@ -34,7 +37,19 @@ SweepResult sweep(double white_e_per_us, MetricKind kind) {
   grid.exposures = 9;
   grid.gains = 9;  // 0, 3, ..., 24 dB
   grid.seeds = 2;
-  return sweep_surface(dim_sim(white_e_per_us), metric, grid);
+  return sweep_surface(dim_sim(white_e_per_us, sensor, width, height), metric, grid);
+}
+
+// The condition under which the failure reproduces here (docs/algorithm.md):
+// a pedestal the ISP does not remove completely (16 of 64 DN left, black at code 20)
+// and a pure power-law response (unbounded slope at 0, unlike sRGB's linear toe).
+SensorParams residual_black_gamma_sensor() {
+  SensorParams s;
+  s.black_level_dn = 64.0;
+  s.black_residual_dn = 16.0;
+  s.response = ResponseCurve::Gamma;
+  s.gamma = 2.2;
+  return s;
 }
 
 // 3e-4 e-/us: a white pixel collects 20 e- in 67 ms, 2.5 DN of 12 bits at 0 dB.
@@ -61,7 +76,7 @@ TEST(DimScene, PaperMetricPicksLowGainOnBrightScene) {
   }
 }
 
-// Bright scenes: the selected frames have sigma well below the 6.7 DN where the
+// Bright scenes: the selected frames have sigma well below the 4.75 DN where the
 // noise threshold starts to exceed gamma, so the robust choice is the paper's.
 TEST(DimScene, RobustMatchesPaperOnBrightScenes) {
   for (double b : {1.0, 8.0}) {
@@ -81,6 +96,120 @@ TEST(DimScene, RobustNeverPicksMoreGainThanPaperWhenDim) {
     EXPECT_LE(robust.best.value.gain_db, paper.best.value.gain_db) << b;
     EXPECT_NEAR(robust.best.value.exposure_us, kMaxExposureUs, 1.0) << b;
   }
+}
+
+// 67 e- per white pixel at 67 ms, 320x240 (photos at their own size fail up to ~700 e-,
+// docs/benchmarks.md).  With the residual black and gamma 2.2 the long, low-gain
+// frames are dark (mean ~22 of 255) and their edges stay below gamma = 0.06, so eq. 1
+// gives them no gradient at all (invalid); only noise lifts pixels over gamma, and the
+// paper metric picks max gain at the shortest exposure.
+TEST(DimScene, PaperMetricPicksMaxGainShortExposureWithResidualBlack) {
+  const SensorParams sensor = residual_black_gamma_sensor();
+  const SweepResult r = sweep(0.001, MetricKind::NoiseAware, sensor, 320, 240);
+  EXPECT_DOUBLE_EQ(r.best.value.gain_db, 24.0);
+  EXPECT_LT(r.best.value.exposure_us, kMaxExposureUs / 4.0);
+  QualityMetric paper{MetricParams{}};
+  const CameraSimulator sim = dim_sim(0.001, sensor, 320, 240);
+  std::vector<std::uint8_t> img(static_cast<std::size_t>(sim.width() * sim.height()));
+  sim.render({kMaxExposureUs, 0.0}, 1, img.data(), sim.width(), PixelFormat::GRAY8);
+  const MetricResult clean = paper.evaluate(ImageView{img.data(), sim.width(), sim.height(), sim.width(), 1});
+  EXPECT_FALSE(clean.valid);
+  EXPECT_EQ(clean.gradient, 0.0);
+}
+
+// Same light and size with the plain sensor (no pedestal, sRGB): the longest exposure.
+TEST(DimScene, PaperMetricKeepsLongExposureWithPlainSensorAtSameLight) {
+  const SweepResult r = sweep(0.001, MetricKind::NoiseAware, SensorParams{}, 320, 240);
+  EXPECT_NEAR(r.best.value.exposure_us, kMaxExposureUs, 1.0);
+  EXPECT_LT(r.best.value.gain_db, 24.0);
+}
+
+// The robust threshold removes the noise-driven gradient of those frames: the longest
+// exposure is kept and the gain stays below the maximum (measured: 67 ms, 18 dB).
+TEST(DimScene, RobustKeepsLongExposureWithResidualBlack) {
+  const SweepResult r =
+      sweep(0.001, MetricKind::NoiseAwareRobust, residual_black_gamma_sensor(), 320, 240);
+  EXPECT_NEAR(r.best.value.exposure_us, kMaxExposureUs, 1.0);
+  EXPECT_LT(r.best.value.gain_db, 24.0);
+}
+
+// The first version of the variant (z = 3.72, 1 in 1000) is not enough there: the
+// masked sigma reads ~0.75x the true rms and the noise has a heavy upper tail.
+TEST(DimScene, RobustWithZ372StillPicksMaxGainWithResidualBlack) {
+  MetricParams mp;
+  mp.kind = MetricKind::NoiseAwareRobust;
+  mp.robust_noise_z = 3.7169221888498383;
+  QualityMetric metric(mp);
+  SweepGrid grid;
+  grid.exposures = 9;
+  grid.gains = 9;
+  grid.seeds = 2;
+  const SweepResult r =
+      sweep_surface(dim_sim(0.001, residual_black_gamma_sensor(), 320, 240), metric, grid);
+  EXPECT_DOUBLE_EQ(r.best.value.gain_db, 24.0);
+  EXPECT_LT(r.best.value.exposure_us, kMaxExposureUs);
+}
+
+// Simulator: a fully subtracted pedestal is the plain model up to the rescale
+// (black 64 of 4095: at most 1.6% in linear light).
+TEST(DimScene, BlackLevelFullySubtractedIsThePlainModel) {
+  SensorParams ped;
+  ped.black_level_dn = 64.0;
+  const CameraSimulator plain = dim_sim(1.0);
+  const CameraSimulator sub = dim_sim(1.0, ped);
+  const std::size_t n = static_cast<std::size_t>(plain.width() * plain.height());
+  std::vector<std::uint8_t> a(n), b(n);
+  plain.render_noiseless({20000.0, 0.0}, a.data(), plain.width(), PixelFormat::GRAY8);
+  sub.render_noiseless({20000.0, 0.0}, b.data(), sub.width(), PixelFormat::GRAY8);
+  int max_diff = 0;
+  for (std::size_t i = 0; i < n; ++i) max_diff = std::max(max_diff, std::abs(int(a[i]) - int(b[i])));
+  EXPECT_LE(max_diff, 2);
+}
+
+// A residual leaves black above 0 with its read noise on both sides; without one,
+// black is code 0 and the negative half of the noise is clipped.
+TEST(DimScene, BlackResidualKeepsTwoSidedNoiseAtBlack) {
+  Scene dark;
+  dark.width = 64;
+  dark.height = 64;
+  dark.radiance.assign(64 * 64, 0.0f);
+  SimParams sp;
+  sp.sensor.black_level_dn = 64.0;
+  sp.sensor.black_residual_dn = 16.0;
+  sp.sensor.dark_current_e_per_s = 0.0;
+  const CameraSimulator sim(dark, sp);
+  ASSERT_TRUE(sim.last_error().empty());
+  const std::size_t n = 64 * 64;
+  std::vector<std::uint8_t> ref(n), img(n);
+  sim.render_noiseless({10000.0, 24.0}, ref.data(), 64, PixelFormat::GRAY8);
+  // 16 of (4095 - 48) in linear light, sRGB-encoded: code 13.
+  const double x = 16.0 / (4095.0 - 48.0);
+  EXPECT_EQ(ref[0], std::lround(255.0 * (1.055 * std::pow(x, 1.0 / 2.4) - 0.055)));
+  sim.render({10000.0, 24.0}, 3, img.data(), 64, PixelFormat::GRAY8);
+  std::size_t below = 0, above = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    below += img[i] < ref[i];
+    above += img[i] > ref[i];
+  }
+  EXPECT_GT(below, n / 4);
+  EXPECT_GT(above, n / 4);
+
+  SimParams plain;
+  plain.sensor.dark_current_e_per_s = 0.0;
+  const CameraSimulator sim0(dark, plain);
+  sim0.render_noiseless({10000.0, 24.0}, ref.data(), 64, PixelFormat::GRAY8);
+  EXPECT_EQ(ref[0], 0);
+}
+
+TEST(DimScene, BlackLevelValidation) {
+  SensorParams s;
+  s.black_level_dn = 2000.0;  // > 4096 / 4
+  EXPECT_FALSE(s.validate().empty());
+  s.black_level_dn = 64.0;
+  s.black_residual_dn = 65.0;
+  EXPECT_FALSE(s.validate().empty());
+  s.black_residual_dn = 64.0;
+  EXPECT_TRUE(s.validate().empty());
 }
 
 std::vector<std::uint8_t> noisy(int w, int h, double sigma, bool checker, std::uint32_t seed) {
@@ -115,8 +244,8 @@ TEST(DimScene, PureNoiseHasGradientInformationOnlyForThePaper) {
   EXPECT_GT(paper.gradient, 5.0);
   EXPECT_NEAR(paper.noise, 12.0, 1.0);
 
-  // A few of the 19 200 pixels (1 in 1000 by construction) pass the noise threshold
-  // at random: about 0.2 per cell, E(G)/s(G) ~ sqrt(0.2).
+  // Almost none of the 19 200 pixels (1 in 10^6 for Gaussian noise) pass the noise
+  // threshold.
   const MetricResult robust = score(pure, w, h, MetricKind::NoiseAwareRobust);
   EXPECT_LT(robust.gradient, 2.0);
   EXPECT_LT(robust.gradient, paper.gradient / 4.0);
@@ -132,7 +261,7 @@ TEST(DimScene, PureNoiseHasGradientInformationOnlyForThePaper) {
 
 // A frame whose only edge (Sobel 120, g = 0.083 > gamma) is far below its noise
 // level: a 1-pixel checkerboard of contrast 20 has Sobel 0 (so it is the homogeneous
-// set) and Immerkaer response 8 * 20, sigma = 33.4, threshold 430.  The robust score
+// set) and Immerkaer response 8 * 20, sigma = 33.4, threshold 608.  The robust score
 // then lies in the below-noise band: the paper's score minus below_noise_offset().
 TEST(DimScene, EdgeBelowNoiseScoresInTheBelowNoiseBand) {
   const int w = 160, h = 120;
@@ -161,9 +290,9 @@ TEST(DimScene, NoiseGammaFollowsSigma) {
   const MetricParams mp;
   EXPECT_EQ(noise_gamma(mp, 0.0), mp.gamma);
   EXPECT_EQ(noise_gamma(mp, std::nan("")), mp.gamma);
-  EXPECT_EQ(noise_gamma(mp, 2.0), mp.gamma);  // 26 magnitude units < 86.5
-  // sigma 16: z sqrt(12) 16 = 206.0 -> 208 units (next multiple of 4) / 1442.5.
-  EXPECT_NEAR(noise_gamma(mp, 16.0), 208.0 / kMaxSobelMagnitude, 1e-12);
+  EXPECT_EQ(noise_gamma(mp, 2.0), mp.gamma);  // 36.4 magnitude units < 86.5
+  // sigma 16: z sqrt(12) 16 = 291.3 -> 292 units (next multiple of 4) / 1442.5.
+  EXPECT_NEAR(noise_gamma(mp, 16.0), 292.0 / kMaxSobelMagnitude, 1e-12);
   EXPECT_LE(noise_gamma(mp, 1e6), 0.95);
 }
 
