@@ -62,6 +62,7 @@ std::string NelderMeadParams::validate() const {
   if (bad(score_tolerance) || score_tolerance < 0.0) return "score_tolerance must be >= 0";
   if (max_evaluations < 3) return "max_evaluations must be >= 3";
   if (average_frames < 1) return "average_frames must be >= 1";
+  if (start_frames < 1 || start_frames > 64) return "start_frames must be in 1..64";
   if (bad(degenerate_ratio) || degenerate_ratio < 0.0 || degenerate_ratio >= 0.5)
     return "degenerate_ratio must be in [0, 0.5)";
   if (bad(scene_change_mean) || scene_change_mean <= 0.0) return "scene_change_mean must be > 0";
@@ -101,11 +102,13 @@ void NelderMeadController::reset() {
   reseeds_ = 0;
   polishes_ = 0;
   confirms_ = 0;
+  shrink_confirms_ = 0;
   restore_mean_ = 0.0;
   pending_any_ = true;
   pending_frames_ = 0;
   settle_left_ = 0;
   averaged_ = 0;
+  need_frames_ = 0;
   score_sum_ = mean_sum_ = 0.0;
   applied_sum_ = {0.0, 0.0};
   all_valid_ = true;
@@ -184,13 +187,15 @@ bool NelderMeadController::accumulate(const FrameMeasurement& frame,
   applied_sum_[0] += at[0];
   applied_sum_[1] += at[1];
   ++averaged_;
-  if (averaged_ < params_.average_frames) return false;
+  if (averaged_ < (need_frames_ > 0 ? need_frames_ : params_.average_frames)) return false;
   const double n = static_cast<double>(averaged_);
   out->at = {applied_sum_[0] / n, applied_sum_[1] / n};
   out->score = score_sum_ / n;
   out->mean = mean_sum_ / n;
   out->valid = all_valid_;
+  out->frames = averaged_;
   averaged_ = 0;
+  need_frames_ = 0;
   score_sum_ = mean_sum_ = 0.0;
   applied_sum_ = {0.0, 0.0};
   all_valid_ = true;
@@ -261,6 +266,7 @@ ControllerOutput NelderMeadController::step(const FrameMeasurement& frame,
         s.score = avg_score;
         s.mean = std::min(255.0, std::max(0.0, avg_mean));
         s.valid = frame.valid && std::isfinite(frame.score);
+        s.frames = static_cast<unsigned>(window_.size());
         evaluations_ = 0;
         last_at_ = x0;
         on_sample(s, &out);
@@ -300,7 +306,10 @@ void NelderMeadController::issue(const Point& target_in, ControllerOutput* out) 
         if (++reuses_ > 3 * params_.max_evaluations) {
           finish(out);
         } else {
-          on_sample(c.sample, out);
+          // A copy: on_sample may append to or clear history_ (begin_simplex), which
+          // would leave a reference into it dangling (use after free, found by tests/fuzz).
+          const Sample cached = c.sample;
+          on_sample(cached, out);
         }
         return;
       }
@@ -316,6 +325,7 @@ void NelderMeadController::issue(const Point& target_in, ControllerOutput* out) 
   pending_frames_ = 0;
   settle_left_ = params_.settle_frames;
   averaged_ = 0;
+  need_frames_ = 0;
   score_sum_ = mean_sum_ = 0.0;
   applied_sum_ = {0.0, 0.0};
   all_valid_ = true;
@@ -355,7 +365,7 @@ void NelderMeadController::on_sample(const Sample& s, ControllerOutput* out) {
     best_ = s;
     have_best_ = true;
   }
-  if (phase_ != Phase::Start && phase_ != Phase::Preseek) {
+  if (phase_ != Phase::Start && phase_ != Phase::Preseek && phase_ != Phase::Anchor) {
     // Remember by commanded target (the actuator may have moved the point).
     bool known = false;
     for (const Cached& c : history_) known = known || linf(c.target, pending_target_) < kSameTarget;
@@ -374,8 +384,28 @@ void NelderMeadController::on_sample(const Sample& s, ControllerOutput* out) {
         issue(target, out);
         return;
       }
+      if (s.frames < params_.start_frames) {
+        // Stay here for more frames of the first vertex (no command: one frame each).
+        anchor_ = s;
+        phase_ = Phase::Anchor;
+        need_frames_ = params_.start_frames - s.frames;
+        return;
+      }
       evaluations_ = 1;
       begin_simplex(s, out);
+      return;
+    }
+    case Phase::Anchor: {
+      Sample a = anchor_;
+      const double n0 = a.frames, n1 = s.frames;
+      a.score = (a.score * n0 + s.score * n1) / (n0 + n1);
+      a.mean = (a.mean * n0 + s.mean * n1) / (n0 + n1);
+      a.at = lerp(a.at, s.at, n1 / (n0 + n1));
+      a.valid = a.valid && s.valid;
+      a.frames += s.frames;
+      if (linf(best_.at, a.at) < kSameTarget || best_.score < a.score) best_ = a;
+      evaluations_ = 1;
+      begin_simplex(a, out);
       return;
     }
     case Phase::Hold:
@@ -427,6 +457,13 @@ void NelderMeadController::on_sample(const Sample& s, ControllerOutput* out) {
       if (accept) {
         replace_worst(s);
         iterate(out);
+        return;
+      }
+      if (simplex_[0].samples < 2 && shrink_confirms_ < params_.max_shrink_confirms &&
+          evaluations_ + 1 < params_.max_evaluations) {
+        ++shrink_confirms_;
+        phase_ = Phase::Confirm;
+        issue(simplex_[0].x, out);
         return;
       }
       // Shrink towards the best vertex; the best keeps its score (not re-measured).
@@ -490,7 +527,8 @@ void NelderMeadController::begin_simplex(const Sample& s0, ControllerOutput* out
   const double step_g = span_g > 0.0 ? axis_step(x0[1], natural_g, params_.min_initial_step,
                                                  params_.max_initial_step)
                                      : 0.0;
-  simplex_[0] = {x0, s0.score, s0.mean, s0.valid};
+  simplex_[0] = {x0, s0.score, s0.mean, s0.valid,
+                 std::max(1u, s0.frames / std::max(1u, params_.average_frames))};
   search_start_ = x0;
   filled_ = 1;
   initial_[0] = x0;
@@ -508,7 +546,11 @@ void NelderMeadController::sort_simplex() {
 }
 
 bool NelderMeadController::stop_now() const {
-  if (evaluations_ >= params_.max_evaluations) return true;
+  // A single-frame best vertex keeps one evaluation of the budget for its confirmation.
+  unsigned reserve = simplex_[0].samples < 2 && confirms_ < params_.max_confirms ? 1u : 0u;
+  // And the polish round (which walks the equal-brightness ridge) keeps its 3.
+  if (polishes_ < params_.polish_restarts && params_.max_evaluations > reserve + 9) reserve += 3;
+  if (evaluations_ + reserve >= params_.max_evaluations) return true;
   const double size = std::max(linf(simplex_[1].x, simplex_[0].x), linf(simplex_[2].x, simplex_[0].x));
   if (size < params_.simplex_tolerance) return true;
   const double spread = simplex_[0].score - simplex_[2].score;
@@ -577,6 +619,15 @@ void NelderMeadController::finish(ControllerOutput* out, bool allow_polish) {
       evaluations_ < params_.max_evaluations && reuses_ <= 3 * params_.max_evaluations) {
     ++confirms_;
     phase_ = Phase::Confirm;
+    if (linf(simplex_[0].x, last_at_) < kSameTarget && !out->command) {
+      // The camera is still at the best vertex: just take its next frames.
+      averaged_ = 0;
+      score_sum_ = mean_sum_ = 0.0;
+      applied_sum_ = {0.0, 0.0};
+      all_valid_ = true;
+      need_frames_ = 0;
+      return;
+    }
     issue(simplex_[0].x, out);
     return;
   }
@@ -590,7 +641,9 @@ void NelderMeadController::finish(ControllerOutput* out, bool allow_polish) {
       const bool axis_used = i == 0 ? span_e > 0.0 : span_g > 0.0;
       if (!axis_used) continue;
       const double travel = b[static_cast<std::size_t>(i)] - search_start_[static_cast<std::size_t>(i)];
-      const double natural = travel < 0.0 ? -params_.polish_step : params_.polish_step;
+      // No travel on this axis: Algorithm 1's sign (a bright image steps down).
+      const bool down = std::fabs(travel) > 1e-9 ? travel < 0.0 : simplex_[0].mean >= 128.0;
+      const double natural = down ? -params_.polish_step : params_.polish_step;
       step[static_cast<std::size_t>(i)] =
           axis_step(b[static_cast<std::size_t>(i)], natural, params_.polish_step, params_.polish_step);
     }
@@ -612,7 +665,18 @@ void NelderMeadController::finish(ControllerOutput* out, bool allow_polish) {
         du *= room;
         dv *= room;
       }
-      if (dv >= 0.5 * params_.polish_step) initial_[2] = {b[0] + du, b[1] - dv};
+      if (dv >= 0.5 * params_.polish_step) {
+        initial_[2] = {b[0] + du, b[1] - dv};
+      } else if (b[1] < 0.5 * params_.polish_step) {
+        // On the gain floor (where the noise term puts most optima) the gain step only
+        // climbs the steep side: probe the floor in both directions instead.
+        const Point back = clamp_unit({b[0] - step[0], b[1]});
+        if (linf(back, b) >= 0.5 * params_.polish_step) initial_[2] = back;
+      } else if (b[0] > 1.0 - 1e-6) {
+        // At the longest exposure (dim scenes): probe the gain in both directions.
+        const Point back = clamp_unit({b[0], b[1] - step[1]});
+        if (linf(back, b) >= 0.5 * params_.polish_step) initial_[1] = back;
+      }
     }
     reseeds_ = 0;
     phase_ = Phase::Initial;

@@ -40,16 +40,28 @@ struct NelderMeadParams {
   // Before stopping, a best vertex scored only once is measured again and the two scores
   // averaged (a lucky frame must not end the search), at most max_confirms times per search.
   unsigned max_confirms = 3;
+  // A failed contraction means no trial point beat the worst vertex; if the best vertex
+  // rests on one evaluation, its score may be a lucky frame, and shrinking onto it would
+  // lock the search there.  So it is measured again first (at most this many times per
+  // search) and the step is redone with the averaged ranking (cached points cost nothing).
+  unsigned max_shrink_confirms = 4;
   double polish_step = 0.1;  // normalised units
 
   // Stopping: any of these ends a search.
-  double simplex_tolerance = 0.02;  // max vertex distance from the best, normalised units
+  // Max vertex distance from the best, normalised units.  0.04 (a 26 % brightness step
+  // with the default limits) is enough once the best vertex is re-measured and the polish
+  // round follows; 0.02 cost about 5 more frames per search for no better gaps.
+  double simplex_tolerance = 0.04;
   double score_tolerance = 0.005;   // f_best - f_worst, relative to max(1, |f_best|)
   unsigned max_evaluations = 30;    // trial points scored per search (the MATLAB code: 50)
 
   // Frames per evaluation.
   unsigned settle_frames = 0;   // frames of the pending command discarded after it is in effect
   unsigned average_frames = 1;  // frames averaged per trial point (after settling)
+  // Frames averaged for the first point of a search.  The camera is already there, so
+  // each extra frame costs one frame, not a command round trip; the first vertex anchors
+  // every later comparison, and one lucky frame there can stall the whole search.
+  unsigned start_frames = 2;
   // A command whose frames have not arrived after this many frames is sent again with a
   // new id (0: wait forever).
   unsigned command_timeout_frames = 30;
@@ -112,7 +124,7 @@ class NelderMeadController : public ExposureController {
   ExposureGain from_unit(const Point& p) const;
 
  private:
-  enum class Phase { Start, Preseek, Initial, Reflect, Expand, ContractOut, ContractIn, Shrink, Reseed, Confirm, Hold };
+  enum class Phase { Start, Preseek, Anchor, Initial, Reflect, Expand, ContractOut, ContractIn, Shrink, Reseed, Confirm, Hold };
   struct Vertex {
     Point x{};
     double score = 0.0;
@@ -125,6 +137,7 @@ class NelderMeadController : public ExposureController {
     double score = 0.0;
     double mean = 0.0;
     bool valid = false;
+    unsigned frames = 1;  // frames averaged into score
   };
 
   bool accumulate(const FrameMeasurement& frame, const AppliedControls& applied, Sample* out);
@@ -151,12 +164,14 @@ class NelderMeadController : public ExposureController {
   Point initial_[3]{};   // initial simplex targets
   Point centroid_{};
   Sample reflected_{};
+  Sample anchor_{};  // first frames of the first vertex (Phase::Anchor)
   unsigned shrink_index_ = 0;
   unsigned evaluations_ = 0;
   unsigned preseek_steps_ = 0;
   unsigned reseeds_ = 0;
   unsigned polishes_ = 0;
   unsigned confirms_ = 0;
+  unsigned shrink_confirms_ = 0;
   double restore_mean_ = 0.0;  // >0: first step after a scene change restores this mean
   Point search_start_{};  // x0 of the first simplex of this search  // degenerate (collinear) simplices rebuilt in this search
 
@@ -167,6 +182,7 @@ class NelderMeadController : public ExposureController {
   unsigned pending_frames_ = 0;
   unsigned settle_left_ = 0;
   unsigned averaged_ = 0;
+  unsigned need_frames_ = 0;  // frames for the pending sample (0: average_frames)
   double score_sum_ = 0.0;
   double mean_sum_ = 0.0;
   bool all_valid_ = true;

@@ -12,6 +12,7 @@
 #include "metric/quality_metric.hpp"
 #include "sim/camera_simulator.hpp"
 #include "sim/evaluation.hpp"
+#include "sim/random.hpp"
 
 namespace nae::sim {
 namespace {
@@ -40,7 +41,8 @@ struct Outcome {
 };
 
 Outcome run_and_compare(const Scene& scene, const SimParams& sp, MetricKind kind = MetricKind::NoiseAware,
-                        unsigned frames = 200, const NelderMeadParams& nm = {}) {
+                        unsigned frames = 200, const NelderMeadParams& nm = {},
+                        const SweepGrid& grid = kGrid) {
   MetricParams mp;
   mp.kind = kind;
   QualityMetric metric(mp);
@@ -51,8 +53,8 @@ Outcome run_and_compare(const Scene& scene, const SimParams& sp, MetricKind kind
   lo.frames = frames;
   o.loop = run_closed_loop(sim, metric, ctrl, lo);
   const CameraSimulator probe(scene, sp);
-  o.truth = sweep_surface(probe, metric, kGrid);
-  o.held = score_point(probe, metric, o.loop.final_value, kGrid.seeds);
+  o.truth = sweep_surface(probe, metric, grid);
+  o.held = score_point(probe, metric, o.loop.final_value, grid.seeds);
   o.gap = (o.truth.best.score - o.held.score) / std::max(1e-9, o.truth.max_score - o.truth.min_score);
   return o;
 }
@@ -197,6 +199,30 @@ TEST(ClosedLoop, RealPhotosFromTestData) {
     EXPECT_EQ(o.loop.stale_used, 0u) << path;
     EXPECT_LT(o.gap, 0.02) << path;
     ++i;
+  }
+}
+
+// Regression: procedural scene seed 10 at 30 e-/us, the nae-sim --bench run that held
+// 1959 us / 0 dB (gap 4.2 %).  The score falls only slowly from the optimum (about 240 us,
+// mean 64) over a plateau where one setting's score varies with sd 0.05-0.07 from frame to
+// frame; a lucky first frame anchored the search.  Fixed by measuring the first vertex
+// over 2 frames and a single-frame best vertex again before a shrink.
+TEST(ClosedLoop, BrightPlateauSceneFromBenchStarts) {
+  const Scene scene = procedural(10, 30.0);
+  const ExposureGain starts[] = {{4202.34, 8.39144}, {633.995, 14.4404}};
+  // The bench's exposure resolution, and 6 seeds: the scores of bright frames are heavy
+  // tailed (sd up to 0.6), and with 2 or 3 seeds a lucky average at 1359 us / 6 dB posed
+  // as the swept optimum.
+  const SweepGrid grid{41, 9, 6};
+  for (unsigned s = 0; s < 2; ++s) {
+    const Outcome o = run_and_compare(scene, sim_params(starts[s], mix_seed(10, s)), MetricKind::NoiseAware,
+                                      200, {}, grid);
+    EXPECT_TRUE(o.loop.converged);
+    EXPECT_EQ(o.loop.stale_used, 0u);
+    EXPECT_LE(o.loop.frames_to_converge, 90);
+    EXPECT_LT(o.gap, 0.02) << "start " << s << ": held " << o.loop.final_value.exposure_us << " us "
+                           << o.loop.final_value.gain_db << " dB, optimum " << o.truth.best.value.exposure_us
+                           << " us " << o.truth.best.value.gain_db << " dB";
   }
 }
 

@@ -150,13 +150,21 @@ TEST(NelderMead, VertexIsTheAppliedValueNotTheCommand) {
   EXPECT_NEAR(std::fmod(e + 1e-6, 1000.0), 0.0, 1e-3) << e;
 }
 
+// The first vertex is averaged over start_frames frames (default 2) at the same applied
+// values before the first command: feed the same frame until a command comes.
+ControllerOutput first_command(NelderMeadController& c, const FrameMeasurement& m, const AppliedControls& a) {
+  ControllerOutput out;
+  for (int k = 0; k < 8 && !out.command; ++k) out = c.step(m, a);
+  return out;
+}
+
 TEST(NelderMead, InitialSimplexFollowsAlgorithm1Sign) {
   // Dark image (J < 128): h > 0, the first trial raises exposure.
   {
     NelderMeadController c(kLimits);
     FrameMeasurement m{0.5, 60.0, true};
     AppliedControls a{{1000.0, 6.0}, 0};
-    const auto out = c.step(m, a);
+    const auto out = first_command(c, m, a);
     ASSERT_TRUE(out.command.has_value());
     EXPECT_GT(out.command->value.exposure_us, 1000.0);
     EXPECT_DOUBLE_EQ(out.command->value.gain_db, 6.0);
@@ -165,14 +173,14 @@ TEST(NelderMead, InitialSimplexFollowsAlgorithm1Sign) {
   // Bright image (J >= 128): h < 0, the first trial lowers exposure.
   {
     NelderMeadController c(kLimits);
-    const auto out = c.step({0.5, 200.0, true}, {{1000.0, 6.0}, 0});
+    const auto out = first_command(c, {0.5, 200.0, true}, {{1000.0, 6.0}, 0});
     ASSERT_TRUE(out.command.has_value());
     EXPECT_LT(out.command->value.exposure_us, 1000.0);
   }
   // At the box edge the step flips instead of becoming zero.
   {
     NelderMeadController c(kLimits);
-    const auto out = c.step({0.5, 60.0, true}, {{33000.0, 6.0}, 0});
+    const auto out = first_command(c, {0.5, 60.0, true}, {{33000.0, 6.0}, 0});
     ASSERT_TRUE(out.command.has_value());
     EXPECT_LT(out.command->value.exposure_us, 33000.0 * 0.9);
   }
@@ -185,7 +193,7 @@ TEST(NelderMead, InitialStepSizeFromMeanIntensity) {
   p.max_initial_step = 1.0;
   NelderMeadController c(kLimits, p);
   const double j = 100.0;
-  const auto out = c.step({0.5, j, true}, {{1000.0, 6.0}, 0});
+  const auto out = first_command(c, {0.5, j, true}, {{1000.0, 6.0}, 0});
   ASSERT_TRUE(out.command.has_value());
   const double h = 1.7 * (1.0 - j / 255.0);
   EXPECT_NEAR(out.command->value.exposure_us, 1000.0 * (1.0 + h), 1e-6);
@@ -301,7 +309,8 @@ TEST(NelderMead, LostCommandIsResentWithNewId) {
   for (int k = 0; k < 30; ++k) {
     const auto f = cam.next();
     const auto out = c.step(f.m, f.applied);
-    EXPECT_FALSE(out.used_frame && k > 0);  // nothing lands, nothing is scored
+    // Nothing lands, so nothing is scored after the start_frames (2) frames of the start point.
+    EXPECT_FALSE(out.used_frame && k > 1);
     if (out.command) sent.push_back({k, out.command->id});
   }
   ASSERT_GE(sent.size(), 2u);
@@ -312,10 +321,11 @@ TEST(NelderMead, LostCommandIsResentWithNewId) {
 
 TEST(NelderMead, ResetKeepsIdsIncreasing) {
   NelderMeadController c(kLimits);
-  const auto a = c.step({0.5, 60.0, true}, {{1000.0, 6.0}, 0});
+  const auto a = first_command(c, {0.5, 60.0, true}, {{1000.0, 6.0}, 0});
   c.reset();
   EXPECT_EQ(c.state(), ControllerState::Idle);
-  const auto b = c.step({0.5, 60.0, true}, {{1000.0, 6.0}, a.command->id});
+  ASSERT_TRUE(a.command.has_value());
+  const auto b = first_command(c, {0.5, 60.0, true}, {{1000.0, 6.0}, a.command->id});
   ASSERT_TRUE(a.command && b.command);
   EXPECT_GT(b.command->id, a.command->id);
 }
