@@ -195,13 +195,14 @@ bool numeric_range(GParamSpec* pspec, double* minimum, double* maximum) {
   return false;
 }
 
-bool set_numeric(GObject* object, GParamSpec* pspec, double value) {
+bool set_numeric(GObject* object, GParamSpec* pspec, double value, double* written) {
   double lo = 0.0, hi = 0.0;
   if (object == nullptr || !numeric_range(pspec, &lo, &hi) || !std::isfinite(value)) return false;
   value = std::clamp(value, lo, hi);
   GValue v = G_VALUE_INIT;
   g_value_init(&v, G_PARAM_SPEC_VALUE_TYPE(pspec));
   const double r = std::round(value);
+  double out = r;
   switch (G_TYPE_FUNDAMENTAL(G_PARAM_SPEC_VALUE_TYPE(pspec))) {
     case G_TYPE_INT: g_value_set_int(&v, static_cast<gint>(r)); break;
     case G_TYPE_UINT: g_value_set_uint(&v, static_cast<guint>(r)); break;
@@ -209,12 +210,16 @@ bool set_numeric(GObject* object, GParamSpec* pspec, double value) {
     case G_TYPE_ULONG: g_value_set_ulong(&v, static_cast<gulong>(r)); break;
     case G_TYPE_INT64: g_value_set_int64(&v, static_cast<gint64>(r)); break;
     case G_TYPE_UINT64: g_value_set_uint64(&v, static_cast<guint64>(r)); break;
-    case G_TYPE_FLOAT: g_value_set_float(&v, static_cast<gfloat>(value)); break;
-    case G_TYPE_DOUBLE: g_value_set_double(&v, value); break;
+    case G_TYPE_FLOAT:
+      g_value_set_float(&v, static_cast<gfloat>(value));
+      out = static_cast<gfloat>(value);
+      break;
+    case G_TYPE_DOUBLE: g_value_set_double(&v, value); out = value; break;
     default: g_value_unset(&v); return false;
   }
   g_object_set_property(object, pspec->name, &v);
   g_value_unset(&v);
+  if (written != nullptr) *written = out;
   return true;
 }
 

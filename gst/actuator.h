@@ -46,7 +46,10 @@ struct ActuatorConfig {
 struct ActuatorStatus {
   bool ok = true;
   std::string error;
-  static ActuatorStatus failure(std::string why) { return {false, std::move(why)}; }
+  std::string key;  // kind of failure, stable across frames (warned about once per kind)
+  static ActuatorStatus failure(std::string why, std::string kind = "") {
+    return {false, std::move(why), std::move(kind)};
+  }
 };
 
 class Actuator {
@@ -112,7 +115,9 @@ double db_to_linear(double db);
 // float, double, ...) through doubles: the range the GParamSpec allows, a
 // set clamped to it (rounded for integers), and a get.
 bool numeric_range(GParamSpec* pspec, double* minimum, double* maximum);
-bool set_numeric(GObject* object, GParamSpec* pspec, double value);
+// `written` (optional) receives the value really passed to the property
+// (clamped, rounded for integer types).
+bool set_numeric(GObject* object, GParamSpec* pspec, double value, double* written = nullptr);
 bool get_numeric(GObject* object, GParamSpec* pspec, double* value);
 // Turns a source's own auto mode off: a boolean property is set FALSE, an
 // enum property to the first of `nicks` it has.  False when absent/impossible.

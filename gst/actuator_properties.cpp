@@ -124,17 +124,41 @@ ActuatorStatus PropertiesActuator::apply(const ExposureGain& target, std::uint64
     return {};
   }
   bool ok = true;
+  double exposure_written = 0.0, gain_written = 0.0;
   if (has_exposure())
-    ok = set_numeric(object, exposure_, us_to_time(applied->exposure_us, config_.exposure_property_unit)) && ok;
+    ok = set_numeric(object, exposure_, us_to_time(applied->exposure_us, config_.exposure_property_unit),
+                     &exposure_written) && ok;
   if (has_gain()) {
     const double g = config_.gain_property_unit == GainUnit::Linear ? db_to_linear(applied->gain_db)
                                                                    : applied->gain_db;
-    ok = set_numeric(object, gain_, g) && ok;
+    ok = set_numeric(object, gain_, g, &gain_written) && ok;
   }
   // Written last, so frames tagged with the id have both new values.
   if (command_id_ != nullptr) g_object_set(object, "command-id", static_cast<guint64>(command_id), nullptr);
   read(applied);
-  if (!ok) return ActuatorStatus::failure("setting the exposure/gain properties failed");
+  if (!ok) return ActuatorStatus::failure("setting the exposure/gain properties failed", "set");
+  // A source may refuse a value silently (GObject setters cannot fail): say
+  // so once; the frames are attributed to what it reports, so nothing is
+  // scored under a wrong label.
+  std::string refused;
+  auto check = [&](GParamSpec* p, double written, const char* what) {
+    double now = 0.0;
+    if (p == nullptr || !get_numeric(object, p, &now)) return;
+    if (std::fabs(now - written) <= 1e-6 * std::max(1.0, std::fabs(written))) return;
+    if (!refused.empty()) refused += ", ";
+    refused += std::string(what) + " '" + p->name + "' = " + std::to_string(written) +
+               " (reads back " + std::to_string(now) + ")";
+  };
+  check(exposure_, exposure_written, "exposure");
+  check(gain_, gain_written, "gain");
+  if (!refused.empty()) {
+    gchar* name = gst_object_get_name(GST_OBJECT(source_));
+    const std::string who = name ? name : "?";
+    g_free(name);
+    return ActuatorStatus::failure("source " + who + " did not take " + refused +
+                                       "; frames are attributed to the values it reports",
+                                   "refused");
+  }
   return {};
 }
 

@@ -232,7 +232,7 @@ bool V4l2Actuator::read(ExposureGain* current) {
 ActuatorStatus V4l2Actuator::apply(const ExposureGain& target, std::uint64_t /*command_id*/,
                                    ExposureGain* applied) {
   const int f = fd();
-  if (f < 0) return ActuatorStatus::failure("v4l2src closed its device (device-fd is -1)");
+  if (f < 0) return ActuatorStatus::failure("v4l2src closed its device (device-fd is -1)", "closed");
   std::vector<v4l2_ext_control> ctrls;
   if (has_exposure()) ctrls.push_back(ext(exposure_.id, exposure_code(target.exposure_us)));
   if (has_gain()) ctrls.push_back(ext(gain_.id, gain_code(target.gain_db)));
@@ -245,12 +245,13 @@ ActuatorStatus V4l2Actuator::apply(const ExposureGain& target, std::uint64_t /*c
       set_controls(f, one, nullptr);
     }
   }
+  const char* key = ok ? "get" : "set";
   *applied = target;
   if (!read(applied)) {
     if (ok) error = std::string("VIDIOC_G_EXT_CTRLS failed: ") + g_strerror(errno);
     ok = false;
   }
-  return ok ? ActuatorStatus{} : ActuatorStatus::failure(error);
+  return ok ? ActuatorStatus{} : ActuatorStatus::failure(error, key);
 }
 
 }  // namespace nae::gst

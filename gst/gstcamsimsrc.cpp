@@ -369,7 +369,10 @@ gboolean set_caps(GstBaseSrc* bsrc, GstCaps* caps) {
   const double fps = static_cast<double>(GST_VIDEO_INFO_FPS_N(&info)) / GST_VIDEO_INFO_FPS_D(&info);
   if (!build_simulator(self, GST_VIDEO_INFO_WIDTH(&info), GST_VIDEO_INFO_HEIGHT(&info), channels, fps))
     return FALSE;
+  // Under the lock: the latency query reads the frame rate from other threads.
+  GST_OBJECT_LOCK(self);
   self->info = info;
+  GST_OBJECT_UNLOCK(self);
   self->pixel_format = *fmt;
   return TRUE;
 }
@@ -419,10 +422,12 @@ void get_times(GstBaseSrc* bsrc, GstBuffer* buffer, GstClockTime* start, GstCloc
 
 gboolean query(GstBaseSrc* bsrc, GstQuery* q) {
   NaeCamSimSrc* self = self_of(bsrc);
-  if (GST_QUERY_TYPE(q) == GST_QUERY_LATENCY && GST_VIDEO_INFO_FPS_N(&self->info) > 0) {
+  GST_OBJECT_LOCK(self);
+  const gint fps_n = GST_VIDEO_INFO_FPS_N(&self->info), fps_d = GST_VIDEO_INFO_FPS_D(&self->info);
+  GST_OBJECT_UNLOCK(self);
+  if (GST_QUERY_TYPE(q) == GST_QUERY_LATENCY && fps_n > 0) {
     // A frame is available one frame interval after its exposure starts.
-    const GstClockTime frame = gst_util_uint64_scale_int(GST_SECOND, GST_VIDEO_INFO_FPS_D(&self->info),
-                                                         GST_VIDEO_INFO_FPS_N(&self->info));
+    const GstClockTime frame = gst_util_uint64_scale_int(GST_SECOND, fps_d, fps_n);
     gst_query_set_latency(q, gst_base_src_is_live(bsrc), frame, frame);
     return TRUE;
   }

@@ -97,6 +97,15 @@ GType metric_get_type() {
       {static_cast<gint>(nae::MetricKind::NoiseAwareRobust),
        "noise-aware with the gradient threshold raised to the noise level (not in the paper)",
        "noise-aware-robust"},
+      // Baselines of the paper's comparison (issue 8), see docs/algorithm.md.
+      {static_cast<gint>(nae::MetricKind::Mean),
+       "mean-brightness target with a highlight constraint (libcamera-style AE)", "mean"},
+      {static_cast<gint>(nae::MetricKind::Shim2014),
+       "sum of the log-mapped gradient (Shim et al., IROS 2014)", "shim2014"},
+      {static_cast<gint>(nae::MetricKind::Zhang2017),
+       "soft-percentile weighted squared gradient (Zhang et al., ICRA 2017)", "zhang2017"},
+      {static_cast<gint>(nae::MetricKind::Kim2018),
+       "entropy-weighted gradient minus a saturation penalty (Kim et al., ICRA 2018)", "kim2018"},
       {0, nullptr, nullptr}};
   if (g_once_init_enter(&type))
     g_once_init_leave(&type, g_enum_register_static("NaeMetric", values));
@@ -153,7 +162,10 @@ void set_property(GObject* object, guint id, const GValue* value, GParamSpec* ps
   bool known = true;
   switch (id) {
     case PROP_MODE: s.mode = static_cast<nae::gst::Mode>(g_value_get_enum(value)); break;
-    case PROP_METRIC: s.metric.kind = static_cast<nae::MetricKind>(g_value_get_enum(value)); break;
+    case PROP_METRIC:
+      s.metric.kind = static_cast<nae::MetricKind>(g_value_get_enum(value));
+      ++s.metric_serial;
+      break;
     case PROP_CONTROLLER:
       s.controller = static_cast<nae::gst::ControllerKind>(g_value_get_enum(value));
       break;
@@ -259,7 +271,12 @@ void get_property(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_CURRENT_EXPOSURE: g_value_set_double(value, st.exposure_us); break;
     case PROP_CURRENT_GAIN: g_value_set_double(value, st.gain_db); break;
     case PROP_CURRENT_SCORE: g_value_set_double(value, st.score); break;
-    case PROP_STATE: g_value_set_string(value, st.state.c_str()); break;
+    case PROP_STATE:
+      // Before the first frame the state follows the mode.
+      g_value_set_string(value, st.from_frame ? st.state.c_str()
+                                              : (s.mode == nae::gst::Mode::Control ? "idle"
+                                                                                   : "analyzing"));
+      break;
     case PROP_EVALUATIONS: g_value_set_uint(value, st.evaluations); break;
     case PROP_ACTUATOR: g_value_set_string(value, st.actuator.c_str()); break;
     default: known = nae::gst::table_get(s, id - PROP_TABLE_BASE, value);
@@ -310,6 +327,31 @@ GstFlowReturn transform_frame_ip(GstVideoFilter* filter, GstVideoFrame* frame) {
   return GST_FLOW_OK;
 }
 
+// GstVideoFilter's transform_ip, with the frame mapped read-only (we never
+// write) and a buffer that does not fit the caps refused with one warning per
+// run instead of GstVideoFilter's warning per buffer.  Passed on untouched,
+// as GstVideoFilter does: an analyser must not stop the stream.
+GstFlowReturn transform_ip(GstBaseTransform* trans, GstBuffer* buffer) {
+  GstVideoFilter* filter = GST_VIDEO_FILTER(trans);
+  if (!filter->negotiated) {
+    GST_ELEMENT_ERROR(trans, CORE, NEGOTIATION, (nullptr), ("unknown format"));
+    return GST_FLOW_NOT_NEGOTIATED;
+  }
+  GstVideoFrame frame;
+  if (!gst_video_frame_map(&frame, &filter->in_info, buffer, GST_MAP_READ)) {
+    GstVideoMeta* meta = gst_buffer_get_video_meta(buffer);
+    self_of(trans)->engine->refuse_buffer(
+        meta != nullptr ? std::string("its video meta does not map")
+                        : "size " + std::to_string(gst_buffer_get_size(buffer)) +
+                              " bytes, the caps need " +
+                              std::to_string(GST_VIDEO_INFO_SIZE(&filter->in_info)));
+    return GST_FLOW_OK;
+  }
+  const GstFlowReturn ret = transform_frame_ip(filter, &frame);
+  gst_video_frame_unmap(&frame);
+  return ret;
+}
+
 gboolean sink_event(GstBaseTransform* trans, GstEvent* event) {
   GstNoiseAwareAe* self = self_of(trans);
   switch (GST_EVENT_TYPE(event)) {
@@ -321,6 +363,7 @@ gboolean sink_event(GstBaseTransform* trans, GstEvent* event) {
       break;
     }
     case GST_EVENT_FLUSH_STOP: self->engine->flush(); break;
+    case GST_EVENT_STREAM_START: self->engine->stream_started(); break;
     default: break;
   }
   return GST_BASE_TRANSFORM_CLASS(gst_noise_aware_ae_parent_class)->sink_event(trans, event);
@@ -515,6 +558,7 @@ static void gst_noise_aware_ae_class_init(GstNoiseAwareAeClass* klass) {
   trans_class->passthrough_on_same_caps = TRUE;
   trans_class->transform_ip_on_passthrough = TRUE;
   trans_class->sink_event = sink_event;
+  trans_class->transform_ip = transform_ip;
   trans_class->start = start;
   trans_class->stop = stop;
   filter_class->set_info = set_info;

@@ -54,11 +54,18 @@ Engine::Engine(GstElement* owner) : owner_(owner) {
 }
 
 Engine::~Engine() {
+  actuator_.reset();
+  release_source();
   if (sinkpad_ != nullptr) gst_object_unref(sinkpad_);
 }
 
-void Engine::warn(const std::string& text) {
-  if (warned_.count(text) != 0) {
+void Engine::release_source() {
+  if (source_ != nullptr) gst_object_unref(source_);
+  source_ = nullptr;
+}
+
+void Engine::warn(const std::string& text, const std::string& key) {
+  if (warned_.count(key) != 0) {
     GST_DEBUG_OBJECT(owner_, "(repeated) %s", text.c_str());
     return;
   }
@@ -68,7 +75,7 @@ void Engine::warn(const std::string& text) {
     GST_INFO_OBJECT(owner_, "(rate-limited) %s", text.c_str());
     return;
   }
-  warned_.insert(text);
+  warned_.insert(key);
   last_warning_us_ = now;
   GST_ELEMENT_WARNING(owner_, RESOURCE, SETTINGS, ("%s", text.c_str()), (nullptr));
 }
@@ -86,9 +93,12 @@ void Engine::update(const Settings& settings, std::uint64_t generation) {
   generation_ = generation;
   have_settings_ = true;
 
-  std::string bad = s_.metric.validate();
-  if (!bad.empty()) warn("metric parameters rejected, keeping the previous ones: " + bad);
-  metric_.set_params(s_.metric);
+  std::string bad;
+  if (first || old.metric_serial != s_.metric_serial) {
+    bad = s_.metric.validate();
+    if (!bad.empty()) warn("metric parameters rejected, keeping the previous ones: " + bad);
+    metric_.set_params(s_.metric);
+  }
 
   if (first || old.controller != s_.controller) {
     rebuild_controller();
@@ -105,6 +115,7 @@ void Engine::update(const Settings& settings, std::uint64_t generation) {
   if (!first && (old.camera != s_.camera || old.actuator != s_.actuator ||
                  (old.mode != s_.mode && s_.mode == Mode::Control && !actuator_))) {
     actuator_.reset();
+    release_source();
     classified_ = prepared_ = degraded_ = false;
     have_pending_ = false;
   }
@@ -185,6 +196,7 @@ void Engine::classify_source(GstElement* /*self*/, GstPad* sinkpad) {
 // answer (else, e.g. before linking, try again on the first frame).
 void Engine::resolve_actuator(bool final) {
   actuator_.reset();
+  release_source();
   prepared_ = degraded_ = false;
   std::string path;
   GstElement* source = s_.camera.empty() ? find_upstream_source(sinkpad_, &path)
@@ -209,7 +221,55 @@ void Engine::resolve_actuator(bool final) {
     GST_INFO_OBJECT(owner_, "driving %s with the %s actuator (path %s)",
                     GST_OBJECT_NAME(source), actuator_->kind(), path.c_str());
   }
-  gst_object_unref(source);
+  source_ = source;  // keeps the reference: compared on the next STREAM_START
+}
+
+void Engine::rebind_if_source_changed() {
+  std::string path;
+  GstElement* now = s_.camera.empty() ? find_upstream_source(sinkpad_, &path)
+                                      : find_element_by_name(owner_, s_.camera.c_str());
+  const bool same = now == source_;
+  if (now != nullptr) gst_object_unref(now);
+  if (same) return;
+  gchar* old_name = source_ ? gst_object_get_name(GST_OBJECT(source_)) : nullptr;
+  GST_INFO_OBJECT(owner_, "upstream source changed (was %s, now %s): classifying again",
+                  old_name ? old_name : "none", path.empty() ? "none" : path.c_str());
+  g_free(old_name);
+  // Let go of the old source before anything else touches it, and start a
+  // fresh search: the new camera's best point has nothing to do with the old one's.
+  actuator_.reset();
+  release_source();
+  classified_ = prepared_ = degraded_ = false;
+  have_pending_ = false;
+  controls_known_ = false;
+  in_effect_ = AppliedControls{};
+  if (controller_) controller_->reset();
+  resolve_actuator(true);
+}
+
+void Engine::check_source_range() {
+  const ControlLimits r = actuator_->range();
+  if (same_limits(r, source_range_)) return;
+  auto axis = [](double lo0, double hi0, double lo1, double hi1, const char* what,
+                 const char* unit) {
+    return lo0 == lo1 && hi0 == hi1 ? std::string()
+                                    : fmt("%s %g..%g %s -> %g..%g %s", what, lo0, hi0, unit, lo1,
+                                          hi1, unit);
+  };
+  std::string change =
+      (actuator_->has_exposure() ? axis(source_range_.exposure_min_us, source_range_.exposure_max_us,
+                                        r.exposure_min_us, r.exposure_max_us, "exposure", "us")
+                                 : std::string());
+  const std::string gain = actuator_->has_gain() ? axis(source_range_.gain_min_db,
+                                                        source_range_.gain_max_db, r.gain_min_db,
+                                                        r.gain_max_db, "gain", "dB")
+                                                 : std::string();
+  if (!gain.empty()) change += (change.empty() ? "" : ", ") + gain;
+  source_range_ = r;
+  if (change.empty()) return;  // only an axis we do not drive moved
+  warn("the source's control range changed (" + change + "); the search box follows it",
+       "range-changed");
+  apply_limits();
 }
 
 bool Engine::prepare_actuator() {
@@ -229,6 +289,7 @@ bool Engine::prepare_actuator() {
   controls_known_ = actuator_->read(&now);
   in_effect_ = AppliedControls{now, 0};
   have_pending_ = false;
+  source_range_ = actuator_->range();
   apply_limits();
   return true;
 }
@@ -243,6 +304,8 @@ void Engine::start() {
 
 void Engine::stop() {
   actuator_.reset();
+  release_source();
+  recheck_source_ = false;
   classified_ = prepared_ = degraded_ = false;
   have_pending_ = false;
   controls_known_ = false;
@@ -291,13 +354,19 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
                      std::vector<GstStructure*>* messages) {
   ++frames_;
   const bool control = s_.mode == Mode::Control;
+  if (recheck_source_) {
+    recheck_source_ = false;
+    if (control && classified_) rebind_if_source_changed();
+  }
   if (control && !classified_) resolve_actuator(true);
   if (control && actuator_ && !prepared_ && !degraded_) prepare_actuator();
 
   FramePlanes planes;
   std::string why;
   if (!frame_planes(frame, s_.roi, s_.downscale, &planes, &why)) {
-    warn("cannot analyse this frame: " + why);
+    // One warning for the first bad frame; a stream of them must not flood the bus.
+    warn("cannot analyse this frame: " + why + " (frames like it are skipped silently)",
+         "frame-layout");
     fill_status(status);
     return;
   }
@@ -322,6 +391,7 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
   ControllerOutput out;
   const bool controlling = control && actuator_ && prepared_ && !degraded_ && controller_;
   if (controlling) {
+    check_source_range();
     AppliedControls local = applied;  // in this controller's id space
     local.command_id = applied.command_id > id_offset_ ? applied.command_id - id_offset_ : 0;
     out = controller_->step(FrameMeasurement{r.score, r.mean, r.valid}, local);
@@ -330,7 +400,10 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
       last_issued_id_ = std::max(last_issued_id_, out.command->id);
       ExposureGain got = out.command->value;
       const ActuatorStatus st = actuator_->apply(out.command->value, out.command->id, &got);
-      if (!st.ok) warn(st.error);
+      // One warning per kind of failure: a device failing every frame must not flood the bus.
+      if (!st.ok)
+        warn(st.error + " (repeats are logged at debug level only)",
+             std::string("apply:") + actuator_->kind() + ":" + st.key);
       got.exposure_us = finite(got.exposure_us);
       got.gain_db = finite(got.gain_db);
       pending_ = AppliedControls{got, out.command->id};
@@ -349,6 +422,8 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
   last_out_ = out;
   last_controlling_ = controlling;
   have_last_ = true;
+  last_width_ = static_cast<unsigned>(GST_VIDEO_FRAME_WIDTH(frame));
+  last_height_ = static_cast<unsigned>(GST_VIDEO_FRAME_HEIGHT(frame));
   last_pts_ = GST_BUFFER_PTS(buf);
   last_duration_ = GST_BUFFER_DURATION(buf);
   const bool time_segment = segment != nullptr && segment->format == GST_FORMAT_TIME;
@@ -406,7 +481,8 @@ GstStructure* Engine::frame_structure(const MetricResult& r) const {
       "controls-known", G_TYPE_BOOLEAN, last_known_ ? TRUE : FALSE, "settling", G_TYPE_BOOLEAN,
       last_settling_ ? TRUE : FALSE, "command-id", G_TYPE_UINT64,
       static_cast<guint64>(last_applied_.command_id), "frame", G_TYPE_UINT64,
-      static_cast<guint64>(frames_), nullptr);
+      static_cast<guint64>(frames_), "width", G_TYPE_UINT, last_width_, "height", G_TYPE_UINT,
+      last_height_, nullptr);
 }
 
 GstStructure* Engine::event_structure(const char* name) const {
@@ -427,11 +503,17 @@ GstStructure* Engine::event_structure(const char* name) const {
       last_out_.evaluations, nullptr);
 }
 
+void Engine::refuse_buffer(const std::string& why) {
+  warn("buffer refused: " + why + " (buffers like it are passed on unanalysed, silently)",
+       "buffer-size");
+}
+
 void Engine::fill_status(Status* status) const {
   status->exposure_us = last_known_ ? finite(last_applied_.value.exposure_us) : 0.0;
   status->gain_db = last_known_ ? finite(last_applied_.value.gain_db) : 0.0;
   status->score = finite(last_.score);
   status->state = have_last_ ? state_name() : (s_.mode == Mode::Control ? "idle" : "analyzing");
+  status->from_frame = have_last_;
   status->evaluations = last_out_.evaluations;
   status->actuator = actuator_ && !degraded_ ? actuator_->kind() : "none";
 }

@@ -39,6 +39,9 @@ struct Settings {
   bool post_messages = true;
   std::uint64_t interval_ns = 100 * GST_MSECOND;  // as `level`
   MetricParams metric;
+  // Bumped by every write of a metric parameter: set_params rebuilds a 2M-entry
+  // LUT, which must not run on the streaming thread for unrelated properties.
+  std::uint64_t metric_serial = 0;
   NelderMeadParams nm;
   MeanBrightnessParams mean;
 };
@@ -49,6 +52,7 @@ struct Status {
   double gain_db = 0.0;
   double score = 0.0;
   std::string state = "idle";
+  bool from_frame = false;  // state was set by a frame (else it follows `mode`)
   unsigned evaluations = 0;
   std::string actuator = "none";
 };
@@ -72,19 +76,33 @@ class Engine {
   void start();
   void stop();
   void flush();
+  // A new stream starts (STREAM_START): the upstream source may have been
+  // replaced while running; checked on the next frame.
+  void stream_started() { recheck_source_ = true; }
 
   void process(GstVideoFrame* frame, const GstSegment* segment, Status* status,
                std::vector<GstStructure*>* messages);
+  // A buffer that cannot be mapped as a frame of the negotiated caps (too
+  // small, or a video meta that does not fit): one warning per run.
+  void refuse_buffer(const std::string& why);
   // EOS: the last frame's message when throttling held it back.
   bool final_message(Status* status, std::vector<GstStructure*>* messages);
 
  private:
   void resolve_actuator(bool final);
+  // The source upstream now differs from the classified one: bind to it (or degrade).
+  void rebind_if_source_changed();
+  void release_source();
+  // The source's range moved (e.g. a driver changed its exposure limits): re-narrow the box.
+  void check_source_range();
   const char* state_name() const;
   bool prepare_actuator();
   void rebuild_controller();
   void apply_limits();
-  void warn(const std::string& text);
+  void warn(const std::string& text) { warn(text, text); }
+  // Once per `key` per run (and rate-limited overall): repeats of the same
+  // problem with other numbers in the text do not post again.
+  void warn(const std::string& text, const std::string& key);
   // Controls in effect for this buffer; *settling: a command is in flight and unconfirmed.
   AppliedControls attribute(GstBuffer* buffer, bool* known, bool* settling);
   GstStructure* frame_structure(const MetricResult& r) const;
@@ -102,6 +120,9 @@ class Engine {
   std::unique_ptr<ExposureController> controller_;
   std::unique_ptr<Actuator> actuator_;
   bool classified_ = false;    // tried to find the source
+  GstElement* source_ = nullptr;  // the classified source (ref), NULL when none was found
+  bool recheck_source_ = false;
+  ControlLimits source_range_;    // actuator_->range() when the box was last narrowed
   bool prepared_ = false;      // actuator_->prepare() done
   bool degraded_ = false;      // control mode without a controllable source
   bool warned_degraded_ = false;
@@ -131,6 +152,7 @@ class Engine {
   GstClockTime last_stream_time_ = GST_CLOCK_TIME_NONE, last_running_time_ = GST_CLOCK_TIME_NONE;
   GstClockTime last_post_time_ = GST_CLOCK_TIME_NONE;
   std::uint64_t frames_ = 0;
+  unsigned last_width_ = 0, last_height_ = 0;  // of the last scored frame
   ControllerOutput last_out_;
 };
 

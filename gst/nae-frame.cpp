@@ -1,6 +1,7 @@
 #include "nae-frame.h"
 
 #include <algorithm>
+#include <cstdint>
 
 namespace nae::gst {
 
@@ -32,6 +33,40 @@ ImageView component_view(const GstVideoFrame* frame, int c, int x, int y, int w,
   const int sn = static_cast<int>(n);
   return ImageView(origin, (w - 1) / sn + 1, (h - 1) / sn + 1,
                    static_cast<std::ptrdiff_t>(stride) * sn, pstride * sn);
+}
+
+// Bytes readable from the start of `plane` to the end of the memory mapped
+// for it.  A GstVideoMeta can describe planes (offsets, strides) that do not
+// fit the buffer and gst_video_frame_map does not check them, so every view
+// is checked against this before it is read.
+std::size_t plane_bytes(const GstVideoFrame* frame, int plane) {
+  // With a meta each plane has its own mapping; without, map[0] is the buffer.
+  const GstMapInfo& map = frame->map[frame->meta != nullptr ? plane : 0];
+  const auto* data = static_cast<const std::uint8_t*>(frame->data[plane]);
+  const auto* base = static_cast<const std::uint8_t*>(map.data);
+  if (base == nullptr || data < base || data >= base + map.size) return 0;
+  return static_cast<std::size_t>(base + map.size - data);
+}
+
+// True when every byte component_view(frame, c, x, y, w, h, ., byte_offset)
+// may read lies inside the plane's mapping.
+bool component_fits(const GstVideoFrame* frame, int c, int x, int y, int w, int h,
+                    int byte_offset, std::string* why) {
+  const int stride = GST_VIDEO_FRAME_COMP_STRIDE(frame, c);
+  const int pstride = GST_VIDEO_FRAME_COMP_PSTRIDE(frame, c);
+  const auto last = static_cast<long long>(y + h - 1) * stride +
+                    static_cast<long long>(x + w - 1) * pstride +
+                    GST_VIDEO_FRAME_COMP_POFFSET(frame, c) + byte_offset;
+  const std::size_t have = plane_bytes(frame, GST_VIDEO_FRAME_COMP_PLANE(frame, c));
+  if (stride > 0 && pstride > 0 && last >= 0 && static_cast<unsigned long long>(last) < have)
+    return true;
+  if (why && (stride <= 0 || pstride <= 0))
+    *why = "unsupported stride " + std::to_string(stride) + " (component " + std::to_string(c) + ")";
+  else if (why)
+    *why = "buffer too small for its video layout (component " + std::to_string(c) + ": stride " +
+           std::to_string(stride) + ", needs " + std::to_string(last + 1) + " bytes, has " +
+           std::to_string(have) + ")";
+  return false;
 }
 
 }  // namespace
@@ -70,6 +105,8 @@ bool frame_planes(const GstVideoFrame* frame, const Roi& roi, unsigned downscale
 
   *out = FramePlanes{};
   if (is_rgb(format)) {
+    for (int c : {GST_VIDEO_COMP_R, GST_VIDEO_COMP_G, GST_VIDEO_COMP_B})
+      if (!component_fits(frame, c, x, y, w, h, 0, why)) return false;
     out->rgb = true;
     out->r = component_view(frame, GST_VIDEO_COMP_R, x, y, w, h, n, 0);
     out->g = component_view(frame, GST_VIDEO_COMP_G, x, y, w, h, n, 0);
@@ -78,6 +115,7 @@ bool frame_planes(const GstVideoFrame* frame, const Roi& roi, unsigned downscale
   }
   // GRAY16_LE: the high byte of each little-endian sample is value >> 8.
   const int offset = format == GST_VIDEO_FORMAT_GRAY16_LE ? 1 : 0;
+  if (!component_fits(frame, GST_VIDEO_COMP_Y, x, y, w, h, offset, why)) return false;
   out->luma = component_view(frame, GST_VIDEO_COMP_Y, x, y, w, h, n, offset);
   return out->luma.valid();
 }

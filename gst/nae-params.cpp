@@ -186,11 +186,16 @@ void table_install(GObjectClass* klass, guint first_id, GParamFlags flags) {
 bool table_set(Settings& s, guint index, const GValue* value) {
   if (index >= kCount) return false;
   const Param& p = kParams[index];
+  const void* field = nullptr;
   switch (p.kind) {
-    case Kind::Double: *p.d(s) = g_value_get_double(value); break;
-    case Kind::Int: *p.i(s) = g_value_get_int(value); break;
-    case Kind::Uint: *p.u(s) = g_value_get_uint(value); break;
+    case Kind::Double: *p.d(s) = g_value_get_double(value); field = p.d(s); break;
+    case Kind::Int: *p.i(s) = g_value_get_int(value); field = p.i(s); break;
+    case Kind::Uint: *p.u(s) = g_value_get_uint(value); field = p.u(s); break;
   }
+  // A metric parameter: the engine rebuilds the metric (and its LUT) only then.
+  const auto* f = static_cast<const char*>(field);
+  const auto* m = reinterpret_cast<const char*>(&s.metric);
+  if (f >= m && f < m + sizeof s.metric) ++s.metric_serial;
   return true;
 }
 
