@@ -45,6 +45,9 @@ std::unique_ptr<ExposureController> make_controller(const std::string& name,
   if (name == "mean" || name == "mean-brightness") {
     return std::make_unique<MeanBrightnessController>(limits, mean);
   }
+  if (name == "gradient-ascent" || name == "ga") {  // zhang2017-style baseline (issue 8)
+    return std::make_unique<GradientAscentController>(limits);
+  }
   return nullptr;
 }
 

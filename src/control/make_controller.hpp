@@ -6,12 +6,14 @@
 
 #include "control/controller.hpp"
 #include "control/exposure.hpp"
+#include "control/gradient_ascent_controller.hpp"
 #include "control/mean_brightness_controller.hpp"
 #include "control/nelder_mead_controller.hpp"
 
 namespace nae {
 
-// "noise-aware" (alias "nelder-mead", "nm") or "mean" (alias "mean-brightness").
+// "noise-aware" (alias "nelder-mead", "nm"), "mean" (alias "mean-brightness") or
+// "gradient-ascent" (alias "ga"; default GradientAscentParams).
 // Returns nullptr for an unknown name.
 std::unique_ptr<ExposureController> make_controller(const std::string& name,
                                                     const ControlLimits& limits = {},

@@ -1,2 +1,3 @@
 # sources of src/control are appended by this file
 nae_core_sources += files('controller.cpp', 'nelder_mead_controller.cpp', 'mean_brightness_controller.cpp')
+nae_core_sources += files('gradient_ascent_controller.cpp')  # zhang2017-style baseline (issue 8)

@@ -15,14 +15,38 @@ const char* to_string(MetricKind kind) {
     case MetricKind::EntropyOnly: return "entropy";
     case MetricKind::GradientEntropy: return "gradient-entropy";
     case MetricKind::NoiseAwareRobust: return "noise-aware-robust";
+    case MetricKind::Mean: return "mean";
+    case MetricKind::Shim2014: return "shim2014";
+    case MetricKind::Zhang2017: return "zhang2017";
+    case MetricKind::Kim2018: return "kim2018";
   }
   return "noise-aware";
 }
 
+const std::vector<MetricKind>& all_metric_kinds() {
+  static const std::vector<MetricKind> kinds = {
+      MetricKind::NoiseAware, MetricKind::GradientOnly, MetricKind::EntropyOnly,
+      MetricKind::GradientEntropy, MetricKind::NoiseAwareRobust, MetricKind::Mean,
+      MetricKind::Shim2014, MetricKind::Zhang2017, MetricKind::Kim2018};
+  return kinds;
+}
+
+std::optional<BaselineKind> baseline_kind_of(MetricKind kind) {
+  switch (kind) {
+    case MetricKind::Mean: return BaselineKind::Mean;
+    case MetricKind::Shim2014: return BaselineKind::Shim2014;
+    case MetricKind::Zhang2017: return BaselineKind::Zhang2017;
+    case MetricKind::Kim2018: return BaselineKind::Kim2018;
+    default: return std::nullopt;
+  }
+}
+
 std::optional<MetricKind> metric_kind_from_string(const std::string& name) {
-  for (MetricKind k : {MetricKind::NoiseAware, MetricKind::GradientOnly, MetricKind::EntropyOnly,
-                       MetricKind::GradientEntropy, MetricKind::NoiseAwareRobust})
+  for (MetricKind k : all_metric_kinds())
     if (name == to_string(k)) return k;
+  if (name == "shim") return MetricKind::Shim2014;
+  if (name == "zhang") return MetricKind::Zhang2017;
+  if (name == "kim") return MetricKind::Kim2018;
   if (name == "noiseaware" || name == "noise_aware" || name == "shin") return MetricKind::NoiseAware;
   if (name == "gradient_entropy") return MetricKind::GradientEntropy;
   if (name == "noise_aware_robust") return MetricKind::NoiseAwareRobust;
@@ -51,6 +75,8 @@ std::string MetricParams::validate() const {
   if (min_noise_samples < 0) err << "min_noise_samples must be >= 0; ";
   if (!finite(robust_noise_z) || robust_noise_z < 0.0 || robust_noise_z > 100.0)
     err << "robust_noise_z must be in [0,100]; ";
+  const std::string baseline_err = baseline.validate();
+  if (!baseline_err.empty()) err << "baseline: " << baseline_err << "; ";
   std::string s = err.str();
   if (s.size() >= 2) s.resize(s.size() - 2);
   return s;
@@ -126,6 +152,7 @@ void QualityMetric::apply_noise_gamma(const ImageView& luma, MetricResult& out) 
   const double gamma = noise_gamma(params_, out.noise);
   if (gamma <= params_.gamma) return;  // low noise: identical to eq. 1
   const double paper_gradient = out.gradient;
+  const bool paper_informative = gradient_informative_;
   build_robust_lut(gamma);
   // Cell sums only; the key and intensity histograms of pass 1 stay as they are.
   cell_sums_.assign(cell_sums_.size(), 0);
@@ -138,7 +165,7 @@ void QualityMetric::apply_noise_gamma(const ImageView& luma, MetricResult& out) 
   spec.cell_sums = cell_sums_.empty() ? nullptr : cell_sums_.data();
   detail::scan_gradient(luma, spec, scratch_);
   finish_gradient(out);
-  if (!(out.gradient > 0.0) && paper_gradient > 0.0) {
+  if (!gradient_informative_ && paper_informative) {
     below_noise_ = true;
     paper_gradient_ = paper_gradient;
   }
@@ -149,6 +176,7 @@ double QualityMetric::mapped_gradient_lut(std::uint32_t m2) const {
 }
 
 double QualityMetric::invalid_score() const {
+  if (const auto b = baseline_kind_of(params_.kind)) return baseline_invalid_score(*b, params_.baseline);
   double lowest_valid = 0.0;
   if (params_.kind == MetricKind::NoiseAware) lowest_valid = -params_.beta * kMaxNoiseSigma;
   if (params_.kind == MetricKind::NoiseAwareRobust)
@@ -241,6 +269,7 @@ void QualityMetric::finish_gradient(MetricResult& out) {
   cell_means_.assign(cells, 0.0);
   out.gradient = 0.0;
   out.valid = false;
+  gradient_informative_ = false;
   if (cells == 0) return;
   double mean = 0.0;
   for (int i = 0; i < used_rows_; ++i) {
@@ -254,6 +283,7 @@ void QualityMetric::finish_gradient(MetricResult& out) {
   }
   mean /= static_cast<double>(cells);
   if (!(mean > 0.0)) return;  // no pixel above gamma: no gradient information
+  gradient_informative_ = true;
   double var = 0.0;
   for (double g : cell_means_) var += (g - mean) * (g - mean);
   const double sd = std::sqrt(var / static_cast<double>(cells));  // population std
@@ -273,8 +303,8 @@ void QualityMetric::finish_score(MetricResult& out) const {
                 below_noise_offset();
     return;
   }
-  const bool informative = out.gradient > 0.0;  // E(G) > 0 and frame >= 3x3
-  if (!informative) {
+  // E(G) > 0 and frame >= 3x3; not out.gradient > 0, which K_g = 0 (allowed) zeroes.
+  if (!gradient_informative_) {
     out.score = invalid_score();
     return;
   }
@@ -286,7 +316,20 @@ void QualityMetric::finish_score(MetricResult& out) const {
     case MetricKind::GradientOnly: out.score = out.gradient; break;
     case MetricKind::EntropyOnly: out.score = out.entropy; break;
     case MetricKind::GradientEntropy: out.score = a * out.gradient + (1.0 - a) * out.entropy; break;
+    case MetricKind::Mean:
+    case MetricKind::Shim2014:
+    case MetricKind::Zhang2017:
+    case MetricKind::Kim2018: break;  // apply_baseline() sets the score
   }
+}
+
+void QualityMetric::apply_baseline(const ImageView& luma, MetricResult& out) {
+  const auto kind = baseline_kind_of(params_.kind);
+  if (!kind) return;
+  if (!baseline_.scratch) baseline_.scratch = std::make_unique<BaselineScratch>();
+  const BaselineResult b = evaluate_baseline(*kind, luma, params_.baseline, *baseline_.scratch);
+  out.score = b.score;
+  out.valid = b.valid;
 }
 
 MetricResult QualityMetric::evaluate(const ImageView& in) {
@@ -309,6 +352,7 @@ MetricResult QualityMetric::evaluate(const ImageView& in) {
     apply_noise_gamma(luma, out);
   }
   finish_score(out);
+  apply_baseline(luma, out);
   return out;
 }
 
@@ -343,6 +387,7 @@ MetricResult QualityMetric::evaluate_rgb(const ImageView& r_in, const ImageView&
     apply_noise_gamma(luma, out);
   }
   finish_score(out);
+  apply_baseline(luma, out);
   return out;
 }
 

@@ -4,11 +4,13 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "image/image_view.hpp"
+#include "metric/baseline_metrics.hpp"
 #include "metric/noise_estimator.hpp"
 #include "metric/plane_scan.hpp"
 
@@ -26,10 +28,21 @@ enum class MetricKind {
   // max(gamma, robust_noise_z * sqrt(12) * sigma / 1442.5), so noise alone is not
   // counted as gradient information.  Costs a second Sobel pass when gamma_eff > gamma.
   NoiseAwareRobust,
+  // Baselines the paper compares with (issue 8): `score` and `valid` are
+  // evaluate_baseline() of the same plane (colour: its BT.601 luma) with
+  // MetricParams::baseline; every other field is filled as for NoiseAware.
+  Mean,       // BaselineKind::Mean (libcamera-style mean-brightness target)
+  Shim2014,   // BaselineKind::Shim2014
+  Zhang2017,  // BaselineKind::Zhang2017
+  Kim2018,    // BaselineKind::Kim2018
 };
 
-const char* to_string(MetricKind kind);
+const char* to_string(MetricKind kind);  // "mean", "shim2014", ... for the baselines
 std::optional<MetricKind> metric_kind_from_string(const std::string& name);
+// Every kind, in declaration order (for tools that score with all of them).
+const std::vector<MetricKind>& all_metric_kinds();
+// The baseline a kind dispatches to; nullopt for the noise-aware kinds.
+std::optional<BaselineKind> baseline_kind_of(MetricKind kind);
 
 // Defaults are the paper's (Sec. IV).
 struct MetricParams {
@@ -53,8 +66,13 @@ struct MetricParams {
   // ... or when N_S < this many pixels (not in the paper; see docs/algorithm.md).
   int min_noise_samples = 64;
   // NoiseAwareRobust only: Sobel magnitude of white noise is Rayleigh with scale
-  // sqrt(12) sigma; z = sqrt(2 ln 1000) keeps 1 in 1000 pure-noise pixels above gamma_eff.
-  double robust_noise_z = 3.7169221888498383;
+  // sqrt(12) sigma; z = sqrt(2 ln 1e6) keeps 1 in 10^6 Gaussian noise pixels above
+  // gamma_eff.  The margin over 1 in 1000 (z 3.72) covers what the issue-9 study
+  // measured: behind a power-law response with a residual black the masked estimate
+  // reads 0.75x the true rms and the noise has a heavy upper tail (docs/algorithm.md).
+  double robust_noise_z = 5.256521769756932;
+  // Parameters of the baseline kinds (Mean, Shim2014, Zhang2017, Kim2018).
+  BaselineParams baseline;
 
   // Empty string when valid, else what is wrong.
   std::string validate() const;
@@ -132,6 +150,7 @@ class QualityMetric {
   std::vector<std::uint16_t> lut_;        // g~ * 65535 per Sobel key
   std::vector<std::uint16_t> robust_lut_; // same for the last gamma_eff (NoiseAwareRobust)
   double robust_lut_gamma_ = -1.0;
+  bool gradient_informative_ = false;  // last frame: E(G) > 0 (whatever K_g scales it by)
   bool below_noise_ = false;       // last frame: no gradient above gamma_eff, some above gamma
   double paper_gradient_ = 0.0;    // its L_gradient with the paper's gamma
   std::vector<std::uint32_t> key_hist_;   // Sobel key histogram of the noise plane
@@ -144,6 +163,16 @@ class QualityMetric {
   int used_rows_ = 0, used_cols_ = 0;
   detail::Scratch scratch_;
   NoiseEstimator noise_;
+  // Baseline kinds: score and valid from evaluate_baseline() on `luma`.
+  void apply_baseline(const ImageView& luma, MetricResult& out);
+  // Scratch of the baseline kinds; a copy of the metric gets its own (fresh) one.
+  struct BaselineSlot {
+    BaselineSlot() = default;
+    BaselineSlot(const BaselineSlot&) {}
+    BaselineSlot& operator=(const BaselineSlot&) { return *this; }
+    std::unique_ptr<BaselineScratch> scratch;
+  };
+  BaselineSlot baseline_;
 };
 
 // Exact double-precision mapping of eq. 1 for a normalised magnitude g in [0,1].

@@ -37,3 +37,8 @@ nae_eval_exe = executable('nae-eval', 'nae_eval.cpp',
 # scene brightness and the fraction of pixels within 1 DN of the noiseless render there.
 executable('nae-robust-eval', 'nae_robust_eval.cpp',
   dependencies: [nae_sim_dep])
+
+# nae-task-eval (issue 8): ORB task-level check (paper Table II) of the frame each metric
+# selects from its sweep, or each controller converges to (--closed-loop).
+nae_task_eval_exe = executable('nae-task-eval', 'nae_task_eval.cpp',
+  dependencies: [nae_task_dep], install: true)

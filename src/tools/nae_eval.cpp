@@ -3,7 +3,8 @@
 // selects; write the quality surfaces (CSV + PNG heat map per metric, optimum marked).
 // The sweep is a directory named like the authors' dataset
 // (Param-ISO-<gain dB>-ExpT-<exposure us>.jpg) or rendered by the simulator.
-// First version (issue 8): no ORB task-level check yet.
+// Every metric goes through QualityMetric (MetricKind includes the baselines); the
+// task-level ORB check on the selected frames is nae-task-eval.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -21,7 +22,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "metric/baseline_metrics.hpp"
 #include "metric/quality_metric.hpp"
 #include "sim/camera_simulator.hpp"
 
@@ -53,17 +53,16 @@ void usage(std::FILE* f) {
       "  --illumination X        scene illumination factor (1; <1 = dim scene)\n"
       "  --exposures N --gains N --seeds N   simulated grid (21 x 13, 2 noise seeds)\n"
       "  --exposure-min US --exposure-max US --gain-min DB --gain-max DB  (100..33000, 0..24)\n"
-      "  --metric A,B,...        metrics (default: all): noise-aware, gradient, gradient-entropy,\n"
-      "                          entropy, mean, shim2014, zhang2017, kim2018\n"
+      "  --metric A,B,...        metrics (default: all but entropy): noise-aware, gradient,\n"
+      "                          gradient-entropy, entropy, noise-aware-robust, mean, shim2014,\n"
+      "                          zhang2017, kim2018\n"
       "  --out PREFIX            write PREFIX-surface.csv and PREFIX-<metric>.png\n",
       f);
 }
 
-// One named metric: a QualityMetric kind or a baseline.
+// One named metric (noise-aware kinds and baselines alike).
 struct Metric {
   std::string name;
-  bool baseline = false;
-  BaselineKind bkind = BaselineKind::Mean;
   std::unique_ptr<QualityMetric> qm;
 };
 
@@ -268,17 +267,13 @@ int main(int argc, char** argv) {
     }
   }
   if (o.metrics.empty())
-    o.metrics = {"noise-aware", "gradient",  "gradient-entropy", "mean",
+    o.metrics = {"noise-aware", "gradient",  "gradient-entropy", "noise-aware-robust", "mean",
                  "shim2014",    "zhang2017", "kim2018"};
   std::vector<Metric> metrics;
   for (const std::string& n : o.metrics) {
     Metric m;
     m.name = n;
-    if (auto b = baseline_kind_from_string(n)) {
-      m.baseline = true;
-      m.bkind = *b;
-      m.name = to_string(*b);
-    } else if (auto k = metric_kind_from_string(n)) {
+    if (auto k = metric_kind_from_string(n)) {
       MetricParams p;
       p.kind = *k;
       m.qm = std::make_unique<QualityMetric>(p);
@@ -337,23 +332,12 @@ int main(int argc, char** argv) {
       c.valid.assign(nm, true);
     }
 
-  BaselineScratch scratch;
   QualityMetric noise_probe;  // sigma and mean of every frame, for the table
   auto score_frame = [&](Cell& c, const ImageView& v) {
     for (std::size_t m = 0; m < nm; ++m) {
-      double s;
-      bool ok;
-      if (metrics[m].baseline) {
-        const BaselineResult r = evaluate_baseline(metrics[m].bkind, v, {}, scratch);
-        s = r.score;
-        ok = r.valid;
-      } else {
-        const MetricResult r = metrics[m].qm->evaluate(v);
-        s = r.score;
-        ok = r.valid;
-      }
-      c.score[m] += s;
-      c.valid[m] = c.valid[m] && ok;
+      const MetricResult r = metrics[m].qm->evaluate(v);
+      c.score[m] += r.score;
+      c.valid[m] = c.valid[m] && r.valid;
     }
     const MetricResult p = noise_probe.evaluate(v);
     c.mean += p.mean;

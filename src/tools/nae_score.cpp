@@ -21,7 +21,8 @@ namespace {
 void usage(FILE* out) {
   std::fprintf(out,
                "usage: nae-score [--metric NAME] [--json] [--repeat N] IMAGE...\n"
-               "  --metric NAME  noise-aware (default), gradient, entropy, gradient-entropy\n"
+               "  --metric NAME  noise-aware (default), gradient, entropy, gradient-entropy,\n"
+               "                 noise-aware-robust, mean, shim2014, zhang2017, kim2018\n"
                "  --json         one JSON object per line\n"
                "  --repeat N     score each image N times, report time_ms_median (metric only)\n"
                "Colour images use the RGB path (luma gradient/entropy, per-channel noise).\n");

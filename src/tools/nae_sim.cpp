@@ -58,6 +58,7 @@ struct Options {
   unsigned bench_scenes = 0;     // --bench N: N procedural scenes x --bench-starts
   unsigned bench_starts = 2;
   std::vector<std::string> bench_files;
+  SensorParams sensor;           // IMX174-like defaults; black level and response by flag
 };
 
 void usage(std::FILE* out) {
@@ -74,11 +75,14 @@ void usage(std::FILE* out) {
       "  --start-exposure US     initial exposure (1000)\n"
       "  --start-gain DB         initial gain (0)\n"
       "  --exposure-min US --exposure-max US --gain-min DB --gain-max DB   search box\n"
-      "  --metric NAME           noise-aware | gradient | entropy | gradient-entropy\n"
-      "  --controller NAME       noise-aware | mean\n"
+      "  --metric NAME           noise-aware | gradient | entropy | gradient-entropy |\n"
+      "                          noise-aware-robust | mean | shim2014 | zhang2017 | kim2018\n"
+      "  --controller NAME       noise-aware | mean | gradient-ascent (NM / mean AE / zhang2017-style)\n"
       "  --settle N --average N  frames discarded / averaged per evaluation (0 / 1)\n"
       "  --polish N --confirms N --max-evaluations N   Nelder-Mead options (1 / 3 / 30)\n"
       "  --blur PX_PER_S --flicker HZ --flicker-depth D\n"
+      "  --black-level DN --black-residual DN   ADC pedestal and what the ISP leaves of it (0 0)\n"
+      "  --gamma G | --linear    camera response (default sRGB)\n"
       "  --frames N              frames to run (300)\n"
       "  --stop-after N          stop N frames after convergence (0: run all)\n"
       "  --quiet                 summary line only\n"
@@ -117,6 +121,7 @@ bool parse(int argc, char** argv, Options* o) {
     }
     if (a == "--sweep") { o->sweep = true; continue; }
     if (a == "--quiet") { o->quiet = true; continue; }
+    if (a == "--linear") { o->sensor.response = ResponseCurve::Linear; continue; }
     if (i + 1 >= argc) {
       std::fprintf(stderr, "nae-sim: unknown option or missing value: %s\n", a.c_str());
       return false;
@@ -158,6 +163,12 @@ bool parse(int argc, char** argv, Options* o) {
     else if (a == "--blur") dbl(&o->blur_px_per_s);
     else if (a == "--flicker") dbl(&o->flicker_hz);
     else if (a == "--flicker-depth") dbl(&o->flicker_depth);
+    else if (a == "--black-level") dbl(&o->sensor.black_level_dn);
+    else if (a == "--black-residual") dbl(&o->sensor.black_residual_dn);
+    else if (a == "--gamma") {
+      o->sensor.response = ResponseCurve::Gamma;
+      dbl(&o->sensor.gamma);
+    }
     else if (a == "--settle") uns(&o->settle);
     else if (a == "--average") uns(&o->average);
     else if (a == "--polish") uns(&o->polish);
@@ -255,7 +266,7 @@ int main(int argc, char** argv) {
       return 2;
     }
     if (!make_controller(o.controller)) {
-      std::fprintf(stderr, "nae-sim: unknown controller '%s' (noise-aware | mean)\n", o.controller.c_str());
+      std::fprintf(stderr, "nae-sim: unknown controller '%s' (noise-aware | mean | gradient-ascent)\n", o.controller.c_str());
       return 2;
     }
     return tools::run_bench(b);
@@ -282,6 +293,7 @@ int main(int argc, char** argv) {
   sp.illumination = o.illumination;
   sp.seed = o.seed;
   sp.initial = {o.start_exposure_us, o.start_gain_db};
+  sp.sensor = o.sensor;
   const std::string perr = sp.validate();
   if (!perr.empty()) {
     std::fprintf(stderr, "nae-sim: %s\n", perr.c_str());
@@ -343,7 +355,7 @@ int main(int argc, char** argv) {
   mb.settle_frames = o.settle;
   std::unique_ptr<ExposureController> ctrl = make_controller(o.controller, sp.limits, nm, mb);
   if (!ctrl) {
-    std::fprintf(stderr, "nae-sim: unknown controller '%s' (noise-aware | mean)\n", o.controller.c_str());
+    std::fprintf(stderr, "nae-sim: unknown controller '%s' (noise-aware | mean | gradient-ascent)\n", o.controller.c_str());
     return 2;
   }
 

@@ -16,8 +16,9 @@ if gst_check_dep.found()
     'test_element_messages.cpp',
     'test_element_actuators.cpp',
     'test_element_docs.cpp',
+    'test_element_baselines.cpp',
     cpp_args: ['-DNAE_ELEMENT_DOC="' + (meson.project_source_root() / 'docs' / 'element.md') + '"'],
-    dependencies: [gst_plugin_deps, gst_check_dep, gtest_dep, thread_dep])
+    dependencies: [gst_plugin_deps, gst_check_dep, gtest_dep, thread_dep, nae_core_dep])
   test('element', element_test_exe, protocol: 'gtest', suite: 'gst',
        env: environment(gst_test_env_vars +
                         {'GST_REGISTRY': meson.current_build_dir() / 'registry-element.bin'}),
@@ -47,4 +48,36 @@ if gst_check_dep.found()
        env: environment(gst_test_env_vars +
                         {'GST_REGISTRY': meson.current_build_dir() / 'registry-closed-loop.bin'}),
        depends: nae_gst_plugin, timeout: 300)
+endif
+
+# Hostile pipelines, bad actuation, concurrent writers and the short soak (issue 7).
+if gst_check_dep.found()
+  hostile_test_exe = executable('test_element_hostile',
+    'test_element_util.cpp',
+    'test_element_hostile.cpp',
+    'test_element_bad_actuation.cpp',
+    'test_element_threads.cpp',
+    'test_fake_v4l2.cpp',
+    # test_fake_v4l2.cpp defines ioctl(): exported, the plugin's calls land there.
+    export_dynamic: true,
+    dependencies: [gst_plugin_deps, gst_check_dep, gtest_dep, thread_dep])
+  test('element_hostile', hostile_test_exe, protocol: 'gtest', suite: 'gst',
+       env: environment(gst_test_env_vars +
+                        {'GST_REGISTRY': meson.current_build_dir() / 'registry-hostile.bin'}),
+       depends: nae_gst_plugin, timeout: 300)
+endif
+
+# Short soak: scripts/soak on 5000 frames with 2 scene changes (the long run,
+# 100,000 frames, is documented in docs/testing.md).  Needs python3-gi; not in
+# sanitizer builds (python3 cannot load an instrumented plugin without LD_PRELOAD).
+soak_python = find_program('/usr/bin/python3', required: false)
+if soak_python.found() and get_option('b_sanitize') == 'none' and run_command(soak_python, '-c',
+    'import gi; gi.require_version("Gst", "1.0"); from gi.repository import Gst',
+    check: false).returncode() == 0
+  test('soak_short', soak_python,
+       args: [meson.project_source_root() / 'scripts' / 'soak', '--frames', '5000',
+              '--change-every', '2000', '--warmup', '1000'],
+       env: environment(gst_test_env_vars +
+                        {'GST_REGISTRY': meson.current_build_dir() / 'registry-soak.bin'}),
+       depends: nae_gst_plugin, suite: 'gst', timeout: 120)
 endif

@@ -13,6 +13,7 @@ test('tools', metric_tool_python,
 
 # Baseline metrics (issue 8): mean, shim2014, zhang2017, kim2018.
 baseline_test_exe = executable('test_baseline_metrics', 'test_baseline_metrics.cpp',
+  'test_metric_dispatch.cpp',
   dependencies: [nae_core_dep, gtest_dep])
 test('baseline_metrics', baseline_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300)
 

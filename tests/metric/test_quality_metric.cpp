@@ -304,6 +304,16 @@ TEST(QualityMetric, ParametersMoveResultAsFormulaSays) {
   m.set_params(params);
   EXPECT_NEAR(m.evaluate(p.view()).gradient, 2.0 * base.gradient, 1e-12);
 
+  // K_g = 0 (allowed) removes the gradient term, not the frame's validity:
+  // found by fuzzing, the frame used to get invalid_score() with valid = true.
+  params = {};
+  params.k_gradient = 0.0;
+  m.set_params(params);
+  r = m.evaluate(p.view());
+  EXPECT_TRUE(r.valid);
+  EXPECT_EQ(r.gradient, 0.0);
+  EXPECT_NEAR(r.score, 0.6 * base.entropy - 0.4 * base.noise, 1e-12);
+
   params = {};
   params.k_entropy = 0.25;
   m.set_params(params);

@@ -8,3 +8,12 @@ test('sim', sim_test_exe, protocol: 'gtest', suite: 'sim', timeout: 120)
 dim_scene_test_exe = executable('test_dim_scene', 'test_dim_scene.cpp',
   dependencies: [nae_sim_dep, gtest_dep])
 test('dim_scene', dim_scene_test_exe, protocol: 'gtest', suite: 'sim', timeout: 300)
+
+# Issue 8: second view under a known homography and the ORB correct-match ratio.
+two_view_test_exe = executable('test_two_view', 'test_two_view.cpp',
+  dependencies: [nae_task_dep, gtest_dep])
+test('two_view', two_view_test_exe, protocol: 'gtest', suite: 'sim', timeout: 120)
+
+# nae-task-eval (issue 8): one small case, sweep and closed-loop mode, bad input.
+test('task_eval', find_program('python3'), args: [files('task_eval_test.py'), nae_task_eval_exe],
+  suite: 'sim', timeout: 300)
