@@ -24,11 +24,22 @@ opencv_dep = declare_dependency(
 opencv_features_dep = declare_dependency(
   dependencies: [
     opencv_dep,
-    cpp.find_library('opencv_features2d', required: false),
-    cpp.find_library('opencv_calib3d', required: false),
+    # ORB + brute-force matching and the LMedS homography of nae-task-eval (issue 8).
+    cpp.find_library('opencv_features2d'),
+    cpp.find_library('opencv_calib3d'),
   ])
 
 thread_dep = dependency('threads')
+
+# libFuzzer (tests/fuzz): coverage instrumentation in every object, so the core
+# library is instrumented too; the fuzz targets link -fsanitize=fuzzer.
+if get_option('fuzzing')
+  if cpp.get_id() != 'clang'
+    error('-Dfuzzing=true needs clang: CXX=clang++ meson setup ...')
+  endif
+  add_project_arguments('-fsanitize=fuzzer-no-link', '-fno-sanitize-recover=all', language: 'cpp')
+  add_project_link_arguments('-fsanitize=fuzzer-no-link', language: 'cpp')
+endif
 
 subdir('src')
 
@@ -39,4 +50,8 @@ endif
 
 if get_option('tests')
   subdir('tests')
+endif
+
+if get_option('fuzzing')
+  subdir('tests/fuzz')
 endif

@@ -1,11 +1,13 @@
 #!/usr/bin/env python3
-"""Prints the per-test results of a `meson test` run and the closing line
-"N passed, M failed[, K skipped]".
+"""Prints the per-test results of one or more `meson test` runs and one closing
+line "N passed, M failed[, K skipped]" summed over all of them.
 
 GoogleTest executables (protocol gtest) count one per test case, read from
 meson's aggregated JUnit report; other tests count one each.  A test whose
 process failed (crash, timeout) without a failing case counts one failure
-more.  Usage: summarize-tests.py BUILDDIR/meson-logs.  Exit 1 on any failure."""
+more.  Each --failed NAME (a tree that did not build, say) counts one failure.
+Usage: summarize-tests.py [--failed NAME]... LOGDIR...   (LOGDIR: BUILDDIR/meson-logs;
+with several, each test line names its build dir).  Exit 1 on any failure."""
 import json
 import os
 import sys
@@ -37,11 +39,16 @@ def case_counts(junit_path):
     return counts
 
 
-def main():
-    logdir = sys.argv[1]
+def summarize(logdir, label):
+    """Prints one line per test of one meson-logs dir; returns [passed, failed, skipped]."""
     cases = case_counts(os.path.join(logdir, "testlog.junit.xml"))
-    passed = failed = skipped = 0
-    with open(os.path.join(logdir, "testlog.json")) as log:
+    total = [0, 0, 0]
+    try:
+        log = open(os.path.join(logdir, "testlog.json"))
+    except OSError as e:
+        print(f"  ERROR    {label}no test log ({e})")
+        return [0, 1, 0]
+    with log:
         for line in log:
             t = json.loads(line)
             name, result = t.get("name", "?"), t.get("result", "ERROR")
@@ -50,13 +57,37 @@ def main():
                 c = [1, 0, 0] if result == "OK" else [0, 0, 1] if result == "SKIP" else [0, 1, 0]
             elif result not in ("OK", "SKIP") and c[1] == 0:
                 c[1] = 1  # the process failed although no case did (crash, timeout)
-            passed, failed, skipped = passed + c[0], failed + c[1], skipped + c[2]
+            total = [a + b for a, b in zip(total, c)]
             extra = f", {c[2]} skipped" if c[2] else ""
-            print(f"  {result:8s} {name}: {c[0]} passed, {c[1]} failed{extra}")
+            print(f"  {result:8s} {label}{name}: {c[0]} passed, {c[1]} failed{extra}")
+    return total
+
+
+def main(argv):
+    failed_names, logdirs = [], []
+    args = iter(argv)
+    for a in args:
+        if a == "--failed":
+            failed_names.append(next(args, "?"))
+        else:
+            logdirs.append(a)
+    if not logdirs and not failed_names:
+        print(__doc__, file=sys.stderr)
+        return 2
+    passed = failed = skipped = 0
+    for logdir in logdirs:
+        # With several trees, name each one: build/meson-logs -> "build: ".
+        label = os.path.basename(os.path.dirname(os.path.abspath(logdir))) + ": " \
+            if len(logdirs) > 1 else ""
+        p, f, s = summarize(logdir, label)
+        passed, failed, skipped = passed + p, failed + f, skipped + s
+    for name in failed_names:
+        print(f"  FAIL     {name}")
+        failed += 1
     tail = f", {skipped} skipped" if skipped else ""
     print(f"{passed} passed, {failed} failed{tail}")
     return 1 if failed else 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))

@@ -8,3 +8,4 @@ if gst_dep.found()
   subdir('gst')
 endif
 subdir('vm')
+subdir('sanitizers')

@@ -57,19 +57,25 @@ ControllerOutput MeanBrightnessController::step(const FrameMeasurement& frame,
     return out;
   }
   out.used_frame = true;
-  best_ = applied.value;
+  // A source may report garbage (NaN, inf, exposure <= 0): start from the box corner
+  // instead, so best() and the next command stay finite (found by tests/fuzz).
+  ExposureGain cur = applied.value;
+  if (!std::isfinite(cur.exposure_us) || cur.exposure_us <= 0.0)
+    cur.exposure_us = limits_.exposure_min_us;
+  if (!std::isfinite(cur.gain_db)) cur.gain_db = limits_.gain_min_db;
+  best_ = cur;
 
   const double mean = std::isfinite(frame.mean) ? std::min(255.0, std::max(0.5, frame.mean)) : 0.5;
   const double ratio = params_.target_mean / mean;
   bool on_target = std::fabs(mean / params_.target_mean - 1.0) <= params_.dead_band;
 
-  ExposureGain next = applied.value;
+  ExposureGain next = cur;
   if (!on_target) {
     // Correction in linear light, damped in log space, at most 16x per update.
     double factor = std::pow(ratio, params_.response_gamma * params_.damping);
     factor = std::min(16.0, std::max(1.0 / 16.0, factor));
-    const double cur_gain = std::pow(10.0, applied.value.gain_db / 20.0);
-    const double total = applied.value.exposure_us * cur_gain * factor;  // us x linear gain
+    const double cur_gain = std::pow(10.0, cur.gain_db / 20.0);
+    const double total = cur.exposure_us * cur_gain * factor;  // us x linear gain
     const double gmin = std::pow(10.0, limits_.gain_min_db / 20.0);
     const double gmax = std::pow(10.0, limits_.gain_max_db / 20.0);
     const double stage = params_.exposure_stage_max_us > 0.0
@@ -83,8 +89,8 @@ ControllerOutput MeanBrightnessController::step(const FrameMeasurement& frame,
     if (g >= gmax) e = std::min(limits_.exposure_max_us, std::max(e, total / g));
     next.exposure_us = e;
     next.gain_db = 20.0 * std::log10(g);
-    const bool moves = std::fabs(std::log(next.exposure_us / applied.value.exposure_us)) > 1e-3 ||
-                       std::fabs(next.gain_db - applied.value.gain_db) > 1e-3;
+    const bool moves = std::fabs(std::log(next.exposure_us / cur.exposure_us)) > 1e-3 ||
+                       std::fabs(next.gain_db - cur.gain_db) > 1e-3;
     if (!moves) on_target = true;  // pinned at a limit: nothing more to do
   }
 
