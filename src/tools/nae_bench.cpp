@@ -1,11 +1,14 @@
-// nae-bench: single-threaded timings of the metric terms (paper Table IV) and a
-// plain read of every frame byte (memory floor) in the same run.  Prints the
+// nae-bench: single-threaded timings of the metric terms (paper Table IV) and,
+// in the same run, a plain read of every frame byte from cache and from DRAM
+// (the two floors).  Prints the
 // Google Benchmark table, then medians and metric/floor ratios.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <random>
 #include <string>
@@ -66,22 +69,26 @@ std::uint64_t read_all(const std::uint8_t* p, std::size_t n) {
   return total;
 }
 
-// Copies of a frame filling 256 MiB, several times any last-level cache here,
-// so cycling through them reads each frame from DRAM as a fresh camera frame
-// would be.  Built once per frame size and kept.
-const std::vector<std::vector<std::uint8_t>>& cold_pool(const std::vector<std::uint8_t>& frame) {
-  static std::map<std::size_t, std::vector<std::vector<std::uint8_t>>> pools;
-  auto& pool = pools[frame.size()];
-  if (pool.empty()) {
-    const std::size_t n = std::max<std::size_t>(4, (256u << 20) / frame.size());
-    pool.assign(n, frame);
+// DRAM pool: copies of the frame filling g_pool_mib MiB (default 256, `--pool_mib=N`),
+// cycled so that each call reads a frame that is not in any cache, as a fresh
+// camera frame would be.  The pool must exceed the last-level cache the core can
+// use: on the 2-vCPU EPYC VM `getconf LEVEL3_CACHE_SIZE` reports the host's 512 MB,
+// but a byte-read over 16 MiB still runs at in-cache speed (46 GB/s) and over 64,
+// 256 and 1024 MiB at 35, 24 and 24 GB/s, so 256 MiB reads from DRAM.  One pool
+// is shared by all benchmarks and refilled per frame, so memory stays at one pool.
+std::size_t g_pool_mib = 256;
+
+const std::vector<std::uint8_t>& cold_pool(const std::vector<std::uint8_t>& frame, std::size_t& frames) {
+  static std::vector<std::uint8_t> pool;
+  frames = std::max<std::size_t>(4, (g_pool_mib << 20) / frame.size());
+  const bool same = pool.size() == frames * frame.size() &&
+                    std::equal(frame.begin(), frame.end(), pool.begin());
+  if (!same) {
+    pool.resize(frames * frame.size());
+    for (std::size_t i = 0; i < frames; ++i)
+      std::copy(frame.begin(), frame.end(), pool.begin() + static_cast<std::ptrdiff_t>(i * frame.size()));
   }
   return pool;
-}
-
-const std::vector<std::vector<std::uint8_t>>& no_pool() {
-  static const std::vector<std::vector<std::uint8_t>> empty;
-  return empty;
 }
 
 enum class Part { Floor, Gradient, Entropy, Noise, Full, FloorCold, FullCold };
@@ -103,20 +110,20 @@ void bench_gray(benchmark::State& state, Size s, Part part) {
   const nae::ImageView v(px.data(), s.w, s.h, s.w, 1);
   nae::QualityMetric metric;
   nae::NoiseEstimator noise;
-  const auto& pool = (part == Part::FloorCold || part == Part::FullCold)
-                         ? cold_pool(px)
-                         : no_pool();
+  std::size_t frames = 0;
+  const bool cold = part == Part::FloorCold || part == Part::FullCold;
+  const std::uint8_t* pool = cold ? cold_pool(px, frames).data() : nullptr;
   std::size_t next = 0;
   for (auto _ : state) {
     switch (part) {
       case Part::FloorCold: {
-        const auto& f = pool[next++ % pool.size()];
-        benchmark::DoNotOptimize(read_all(f.data(), f.size()));
+        const std::uint8_t* f = pool + (next++ % frames) * px.size();
+        benchmark::DoNotOptimize(read_all(f, px.size()));
         break;
       }
       case Part::FullCold: {
-        const auto& f = pool[next++ % pool.size()];
-        benchmark::DoNotOptimize(metric.evaluate(nae::ImageView(f.data(), s.w, s.h, s.w, 1)).score);
+        const std::uint8_t* f = pool + (next++ % frames) * px.size();
+        benchmark::DoNotOptimize(metric.evaluate(nae::ImageView(f, s.w, s.h, s.w, 1)).score);
         break;
       }
       case Part::Floor: benchmark::DoNotOptimize(read_all(px.data(), px.size())); break;
@@ -136,19 +143,19 @@ void bench_rgb(benchmark::State& state, Size s, Part part) {
       b(px.data() + 2, s.w, s.h, stride, 3);
   nae::QualityMetric metric;
   nae::NoiseEstimator noise;
-  const auto& pool = (part == Part::FloorCold || part == Part::FullCold)
-                         ? cold_pool(px)
-                         : no_pool();
+  std::size_t frames = 0;
+  const bool cold = part == Part::FloorCold || part == Part::FullCold;
+  const std::uint8_t* pool = cold ? cold_pool(px, frames).data() : nullptr;
   std::size_t next = 0;
   for (auto _ : state) {
     switch (part) {
       case Part::FloorCold: {
-        const auto& f = pool[next++ % pool.size()];
-        benchmark::DoNotOptimize(read_all(f.data(), f.size()));
+        const std::uint8_t* f = pool + (next++ % frames) * px.size();
+        benchmark::DoNotOptimize(read_all(f, px.size()));
         break;
       }
       case Part::FullCold: {
-        const std::uint8_t* f = pool[next++ % pool.size()].data();
+        const std::uint8_t* f = pool + (next++ % frames) * px.size();
         benchmark::DoNotOptimize(metric
                                      .evaluate_rgb(nae::ImageView(f, s.w, s.h, stride, 3),
                                                    nae::ImageView(f + 1, s.w, s.h, stride, 3),
@@ -202,23 +209,44 @@ int main(int argc, char** argv) {
     for (Part p : {Part::Floor, Part::Noise, Part::Full, Part::FloorCold, Part::FullCold})
       benchmark::RegisterBenchmark(name("rgb", s, p).c_str(), bench_rgb, s, p)
           ->Unit(benchmark::kMillisecond);
+  // Our one flag, taken out before Google Benchmark sees the arguments.
+  int kept = 1;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a.rfind("--pool_mib=", 0) == 0) {
+      const long mib = std::strtol(a.c_str() + 11, nullptr, 10);
+      if (mib < 1 || mib > 65536) {
+        std::fprintf(stderr, "nae-bench: --pool_mib must be 1..65536, got '%s'\n", a.c_str() + 11);
+        return 1;
+      }
+      g_pool_mib = static_cast<std::size_t>(mib);
+    } else {
+      argv[kept++] = argv[i];
+    }
+  }
+  argc = kept;
   benchmark::Initialize(&argc, argv);
   if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
   MedianCollector reporter;
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
 
-  std::printf("\nmedian CPU time; *_cold rows use frames read from DRAM (256 MiB pool) and are\n"
-              "compared with floor_cold, the others with the cache-hot floor\n");
-  std::printf("%-28s %10s %10s %8s\n", "frame/part", "median ms", "floor ms", "x floor");
+  std::printf("\nmedian CPU time of this thread.  Two floors, each a plain read of every frame byte:\n"
+              "  floor      = the same frame re-read, so it sits in L2/L3 (an in-cache floor);\n"
+              "  floor_cold = frames cycled through a %zu MiB pool, so each read comes from DRAM\n"
+              "               (the memory-bandwidth floor).\n"
+              "*_cold rows time the metric on the same pool and are compared with floor_cold;\n"
+              "the other rows with the in-cache floor.  Like for like: full/floor, full_cold/floor_cold.\n",
+              g_pool_mib);
+  std::printf("%-28s %10s %10s %8s  %s\n", "frame/part", "median ms", "floor ms", "x floor", "floor kind");
   for (const auto& [key, ms] : reporter.median_ms) {
     const std::size_t slash = key.rfind('/');
     const std::string base = key.substr(0, slash);
     const bool cold = key.size() >= 5 && key.compare(key.size() - 5, 5, "_cold") == 0;
     const auto floor_it = reporter.median_ms.find(base + (cold ? "/floor_cold" : "/floor"));
     if (floor_it == reporter.median_ms.end() || key == floor_it->first) continue;
-    std::printf("%-28s %10.3f %10.3f %8.1f\n", key.c_str(), ms, floor_it->second,
-                floor_it->second > 0 ? ms / floor_it->second : 0.0);
+    std::printf("%-28s %10.3f %10.3f %8.1f  %s\n", key.c_str(), ms, floor_it->second,
+                floor_it->second > 0 ? ms / floor_it->second : 0.0, cold ? "DRAM" : "in-cache");
   }
   return 0;
 }
