@@ -51,6 +51,8 @@ struct Options {
   unsigned starts = 2, frames = 150;
   std::vector<std::string> controllers;
   bool per_case = true;
+  SensorParams sensor;              // IMX174-like defaults; black level / response by flag
+  double frame_interval_us = 33333.0;  // also the exposure limit
 };
 
 void usage(std::FILE* f) {
@@ -70,6 +72,9 @@ void usage(std::FILE* f) {
       "  --controller A,B,...    closed loop: nm:METRIC, mean-ae, ga:METRIC\n"
       "                          (default nm:noise-aware,mean-ae,nm:shim2014,nm:zhang2017,ga:zhang2017)\n"
       "  --starts N --frames N   closed loop: random starts per case (2), frames per run (150)\n"
+      "  --black-level DN --black-residual DN   ADC pedestal and what the ISP leaves (0 0)\n"
+      "  --gamma G | --linear    camera response (default sRGB)\n"
+      "  --frame-interval US     frame interval = longest exposure (33333)\n"
       "  --summary-only          print only the summary tables\n",
       f);
 }
@@ -303,6 +308,17 @@ int main(int argc, char** argv) {
       o.frames = count(10, 100000);
     } else if (a == "--summary-only") {
       o.per_case = false;
+    } else if (a == "--black-level") {
+      o.sensor.black_level_dn = num();
+    } else if (a == "--black-residual") {
+      o.sensor.black_residual_dn = num();
+    } else if (a == "--gamma") {
+      o.sensor.response = ResponseCurve::Gamma;
+      o.sensor.gamma = num();
+    } else if (a == "--linear") {
+      o.sensor.response = ResponseCurve::Linear;
+    } else if (a == "--frame-interval") {
+      o.frame_interval_us = num();
     } else {
       usage(stderr);
       die("unknown option " + a);
@@ -383,6 +399,10 @@ int main(int argc, char** argv) {
     SimParams sp;
     sp.illumination = c.illumination;
     sp.seed = c.seed;
+    sp.sensor = o.sensor;
+    sp.frame_interval_us = o.frame_interval_us;
+    sp.limits.exposure_max_us = o.frame_interval_us;
+    if (const std::string err = sp.validate(); !err.empty()) die(err);
     Evaluator ev(loaded.scene, sp, o);
     const ControlLimits limits = sanitize_limits(sp.limits, sp.frame_interval_us);
     MetricParams nap;

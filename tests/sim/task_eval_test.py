@@ -47,7 +47,9 @@ def main():
         if c not in rows:
             failures.append(f"no closed-loop row for {c}")
     for args in (["--metric", "bogus", "--procedural"], ["--controller", "nm:bogus", "--closed-loop", "--procedural"],
-                 ["--case", "x,procedural"], ["--width", "8", "--procedural"], []):
+                 ["--case", "x,procedural"], ["--width", "8", "--procedural"], [],
+                 ["--gamma", "-1", "--case", "p,procedural,0.1,1"],
+                 ["--black-level", "64", "--black-residual", "100", "--case", "p,procedural,0.1,1"]):
         r = run(exe, *args)
         if r.returncode != 2 or "nae-task-eval:" not in r.stderr:
             failures.append(f"{args}: exit {r.returncode}, stderr {r.stderr!r}")
