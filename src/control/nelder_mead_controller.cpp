@@ -58,6 +58,7 @@ std::string NelderMeadParams::validate() const {
     return "contraction must be in (0, 1)";
   if (bad(shrink) || shrink <= 0.0 || shrink >= 1.0) return "shrink must be in (0, 1)";
   if (bad(polish_step) || polish_step <= 0.0 || polish_step > 1.0) return "polish_step must be in (0, 1]";
+  if (bad(ridge_tie) || ridge_tie < 0.0) return "ridge_tie must be >= 0";
   if (bad(simplex_tolerance) || simplex_tolerance < 0.0) return "simplex_tolerance must be >= 0";
   if (bad(score_tolerance) || score_tolerance < 0.0) return "score_tolerance must be >= 0";
   if (max_evaluations < 3) return "max_evaluations must be >= 3";
@@ -101,6 +102,8 @@ void NelderMeadController::reset() {
   preseek_steps_ = 0;
   reseeds_ = 0;
   polishes_ = 0;
+  ridge_probe_ = false;
+  ridge_steps_ = 0;
   confirms_ = 0;
   shrink_confirms_ = 0;
   restore_mean_ = 0.0;
@@ -309,6 +312,7 @@ void NelderMeadController::issue(const Point& target_in, ControllerOutput* out) 
           // A copy: on_sample may append to or clear history_ (begin_simplex), which
           // would leave a reference into it dangling (use after free, found by tests/fuzz).
           const Sample cached = c.sample;
+          reusing_ = true;  // costs no frames, so not an evaluation of the budget
           on_sample(cached, out);
         }
         return;
@@ -361,6 +365,8 @@ bool NelderMeadController::preseek_target(const Sample& s, Point* target) const 
 }
 
 void NelderMeadController::on_sample(const Sample& s, ControllerOutput* out) {
+  const bool cached = reusing_;
+  reusing_ = false;
   if (!have_best_ || s.score > best_.score) {
     best_ = s;
     have_best_ = true;
@@ -414,13 +420,21 @@ void NelderMeadController::on_sample(const Sample& s, ControllerOutput* out) {
       break;
   }
 
-  ++evaluations_;
+  if (!cached) ++evaluations_;
   switch (phase_) {
     case Phase::Initial:
       simplex_[filled_] = {s.at, s.score, s.mean, s.valid};
       ++filled_;
       if (filled_ < 3) {
         issue(initial_[filled_], out);
+      } else if (polishes_ > 0 && ridge_probe_ && ridge_steps_ == 0 &&
+                 simplex_[2].score >= ridge_top_ - params_.ridge_tie * std::max(1.0, std::fabs(ridge_top_))) {
+        // The ridge step towards lower gain did not lose beyond the noise: walk on.  The
+        // exposure vertex crosses the ridge (a brightness change, usually lucky if it wins).
+        ridge_best_ = simplex_[2];
+        ridge_top_ = std::max(ridge_top_, simplex_[2].score);
+        ridge_steps_ = 1;
+        if (!ridge_next(out)) end_ridge(out);
       } else if (polishes_ > 0 && simplex_[1].score < simplex_[0].score &&
                  simplex_[2].score < simplex_[0].score) {
         finish(out);  // polish found nothing better around the best vertex: done
@@ -495,6 +509,15 @@ void NelderMeadController::on_sample(const Sample& s, ControllerOutput* out) {
       iterate(out);
       return;
     }
+    case Phase::Ridge:
+      if (s.score >= ridge_top_ - params_.ridge_tie * std::max(1.0, std::fabs(ridge_top_))) {
+        ridge_best_ = {s.at, s.score, s.mean, s.valid};
+        ridge_top_ = std::max(ridge_top_, s.score);
+        ++ridge_steps_;
+        if (ridge_steps_ <= params_.max_ridge_steps && ridge_next(out)) return;
+      }
+      end_ridge(out);
+      return;
     case Phase::Shrink:
       simplex_[shrink_index_] = {s.at, s.score, s.mean, s.valid};
       if (shrink_index_ == 1) {
@@ -548,8 +571,8 @@ void NelderMeadController::sort_simplex() {
 bool NelderMeadController::stop_now() const {
   // A single-frame best vertex keeps one evaluation of the budget for its confirmation.
   unsigned reserve = simplex_[0].samples < 2 && confirms_ < params_.max_confirms ? 1u : 0u;
-  // And the polish round (which walks the equal-brightness ridge) keeps its 3.
-  if (polishes_ < params_.polish_restarts && params_.max_evaluations > reserve + 9) reserve += 3;
+  // And the polish round keeps its 3, plus 2 for its walk along the equal-brightness ridge.
+  if (polishes_ < params_.polish_restarts && params_.max_evaluations > reserve + 12) reserve += 5;
   if (evaluations_ + reserve >= params_.max_evaluations) return true;
   const double size = std::max(linf(simplex_[1].x, simplex_[0].x), linf(simplex_[2].x, simplex_[0].x));
   if (size < params_.simplex_tolerance) return true;
@@ -648,6 +671,8 @@ void NelderMeadController::finish(ControllerOutput* out, bool allow_polish) {
           axis_step(b[static_cast<std::size_t>(i)], natural, params_.polish_step, params_.polish_step);
     }
     simplex_[1] = simplex_[2] = simplex_[0];
+    ridge_probe_ = false;
+    ridge_steps_ = 0;
     filled_ = 1;
     initial_[0] = b;
     initial_[1] = {b[0] + step[0], b[1]};
@@ -667,6 +692,9 @@ void NelderMeadController::finish(ControllerOutput* out, bool allow_polish) {
       }
       if (dv >= 0.5 * params_.polish_step) {
         initial_[2] = {b[0] + du, b[1] - dv};
+        ridge_probe_ = true;
+        ridge_step_ = {du, dv};
+        ridge_top_ = simplex_[0].score;
       } else if (b[1] < 0.5 * params_.polish_step) {
         // On the gain floor (where the noise term puts most optima) the gain step only
         // climbs the steep side: probe the floor in both directions instead.
@@ -698,6 +726,37 @@ void NelderMeadController::finish(ControllerOutput* out, bool allow_polish) {
   } else {
     out->command.reset();  // already in effect: keep accepting the current id
   }
+}
+
+bool NelderMeadController::ridge_next(ControllerOutput* out) {
+  // Double the step (a line search along the ridge), stopping at the gain floor and the
+  // longest exposure.
+  if (evaluations_ >= params_.max_evaluations) return false;
+  const Point& r = ridge_best_.x;
+  double du = 2.0 * ridge_step_[0], dv = 2.0 * ridge_step_[1];
+  // Less than half a polish step short of the gain floor: go all the way (the noise term
+  // puts most optima there, and it saves an evaluation).
+  if (dv > r[1] || r[1] - dv < 0.5 * params_.polish_step) {
+    du *= r[1] / dv;
+    dv = r[1];
+  }
+  if (r[0] + du > 1.0) {
+    const double room = (1.0 - r[0]) / du;
+    du *= room;
+    dv *= room;
+  }
+  if (dv < 0.25 * params_.polish_step) return false;
+  ridge_step_ = {du, dv};
+  phase_ = Phase::Ridge;
+  issue(clamp_unit({r[0] + du, r[1] - dv}), out);
+  return true;
+}
+
+void NelderMeadController::end_ridge(ControllerOutput* out) {
+  // Hold the lowest-gain point that tied (finish() ranks by score, so it gets all three).
+  simplex_[0] = simplex_[1] = simplex_[2] = ridge_best_;
+  ridge_probe_ = false;
+  finish(out);
 }
 
 }  // namespace nae

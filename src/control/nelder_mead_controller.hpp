@@ -46,6 +46,13 @@ struct NelderMeadParams {
   // search) and the step is redone with the averaged ranking (cached points cost nothing).
   unsigned max_shrink_confirms = 4;
   double polish_step = 0.1;  // normalised units
+  // The polish's step towards lower gain along the equal-brightness line is kept, and the
+  // walk goes on with doubled steps (at most max_ridge_steps more), while its score stays
+  // within ridge_tie (relative to max(1, |f|), about one frame-to-frame score SD at
+  // 160x120) of the best seen: at equal brightness less gain is never noisier, so a tie
+  // goes to the lower gain.  The walk stays within max_evaluations.
+  double ridge_tie = 0.02;
+  unsigned max_ridge_steps = 3;
 
   // Stopping: any of these ends a search.
   // Max vertex distance from the best, normalised units.  0.04 (a 26 % brightness step
@@ -53,7 +60,7 @@ struct NelderMeadParams {
   // round follows; 0.02 cost about 5 more frames per search for no better gaps.
   double simplex_tolerance = 0.04;
   double score_tolerance = 0.005;   // f_best - f_worst, relative to max(1, |f_best|)
-  unsigned max_evaluations = 30;    // trial points scored per search (the MATLAB code: 50)
+  unsigned max_evaluations = 30;    // trial points measured per search, cache reuses not counted (MATLAB: 50)
 
   // Frames per evaluation.
   unsigned settle_frames = 0;   // frames of the pending command discarded after it is in effect
@@ -124,7 +131,7 @@ class NelderMeadController : public ExposureController {
   ExposureGain from_unit(const Point& p) const;
 
  private:
-  enum class Phase { Start, Preseek, Anchor, Initial, Reflect, Expand, ContractOut, ContractIn, Shrink, Reseed, Confirm, Hold };
+  enum class Phase { Start, Preseek, Anchor, Initial, Reflect, Expand, ContractOut, ContractIn, Shrink, Reseed, Confirm, Ridge, Hold };
   struct Vertex {
     Point x{};
     double score = 0.0;
@@ -153,6 +160,8 @@ class NelderMeadController : public ExposureController {
   Point clamp_unit(const Point& p) const;
   bool preseek_target(const Sample& s, Point* target) const;
   bool reseed(ControllerOutput* out);
+  bool ridge_next(ControllerOutput* out);
+  void end_ridge(ControllerOutput* out);
 
   ControlLimits limits_;
   NelderMeadParams params_;
@@ -170,6 +179,11 @@ class NelderMeadController : public ExposureController {
   unsigned preseek_steps_ = 0;
   unsigned reseeds_ = 0;
   unsigned polishes_ = 0;
+  bool ridge_probe_ = false;  // initial_[2] of this polish is a step along the ridge
+  Point ridge_step_{};        // last step along the ridge (towards lower gain)
+  Vertex ridge_best_{};       // last accepted ridge point
+  double ridge_top_ = 0.0;    // best score seen on the walk
+  unsigned ridge_steps_ = 0;
   unsigned confirms_ = 0;
   unsigned shrink_confirms_ = 0;
   double restore_mean_ = 0.0;  // >0: first step after a scene change restores this mean
@@ -195,6 +209,7 @@ class NelderMeadController : public ExposureController {
   };
   std::vector<Cached> history_;  // evaluations of this search, by commanded target
   unsigned reuses_ = 0;
+  bool reusing_ = false;  // on_sample() is fed a cached sample
   Point last_at_{};
   Sample best_{};
   bool have_best_ = false;

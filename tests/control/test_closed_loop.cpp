@@ -226,6 +226,29 @@ TEST(ClosedLoop, BrightPlateauSceneFromBenchStarts) {
   }
 }
 
+// Regression: the nae-sim --bench chelsea run (start 1701 us / 21.4 dB) crept along the
+// equal-brightness ridge, cached trial points used up the polish's budget reserve, and it
+// held 2893 us / 8.1 dB (gap 9.2 %, optimum about 7700 us / 0 dB).  Fixed by not counting
+// reuses and by walking the polish's ridge step on while it ties.
+TEST(ClosedLoop, ChelseaRidgeStartFromBench) {
+  SceneLoadOptions so;
+  so.width = 160;
+  so.height = 120;
+  so.brightness_e_per_us = 8.0;
+  const SceneLoadResult loaded = load_or_make_scene(std::string(NAE_TEST_DATA_DIR) + "/chelsea.png", so, 102);
+  ASSERT_TRUE(loaded.ok()) << loaded.error;
+  const SweepGrid grid{41, 9, 3};
+  const Outcome o = run_and_compare(loaded.scene, sim_params({1700.55, 21.4174}, mix_seed(102, 1)),
+                                    MetricKind::NoiseAware, 200, {}, grid);
+  EXPECT_TRUE(o.loop.converged);
+  EXPECT_EQ(o.loop.stale_used, 0u);
+  EXPECT_LE(o.loop.frames_to_converge, 90);
+  EXPECT_LT(o.loop.final_value.gain_db, 4.0);
+  EXPECT_LT(o.gap, 0.02) << "held " << o.loop.final_value.exposure_us << " us " << o.loop.final_value.gain_db
+                         << " dB, optimum " << o.truth.best.value.exposure_us << " us "
+                         << o.truth.best.value.gain_db << " dB";
+}
+
 TEST(ClosedLoop, MeanBaselineReachesTargetMean) {
   QualityMetric metric;
   CameraSimulator sim(procedural(12, 2.0), sim_params({200.0, 0.0}, 6));
