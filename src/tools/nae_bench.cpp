@@ -114,15 +114,12 @@ void bench_gray(benchmark::State& state, Size s, Part part) {
   const bool cold = part == Part::FloorCold || part == Part::FullCold;
   const std::uint8_t* pool = cold ? cold_pool(px, frames).data() : nullptr;
   std::size_t next = 0;
+  auto cold_frame = [&] { return pool + (next++ % frames) * px.size(); };  // next frame of the DRAM pool
   for (auto _ : state) {
     switch (part) {
-      case Part::FloorCold: {
-        const std::uint8_t* f = pool + (next++ % frames) * px.size();
-        benchmark::DoNotOptimize(read_all(f, px.size()));
-        break;
-      }
+      case Part::FloorCold: benchmark::DoNotOptimize(read_all(cold_frame(), px.size())); break;
       case Part::FullCold: {
-        const std::uint8_t* f = pool + (next++ % frames) * px.size();
+        const std::uint8_t* f = cold_frame();
         benchmark::DoNotOptimize(metric.evaluate(nae::ImageView(f, s.w, s.h, s.w, 1)).score);
         break;
       }
@@ -147,15 +144,12 @@ void bench_rgb(benchmark::State& state, Size s, Part part) {
   const bool cold = part == Part::FloorCold || part == Part::FullCold;
   const std::uint8_t* pool = cold ? cold_pool(px, frames).data() : nullptr;
   std::size_t next = 0;
+  auto cold_frame = [&] { return pool + (next++ % frames) * px.size(); };  // next frame of the DRAM pool
   for (auto _ : state) {
     switch (part) {
-      case Part::FloorCold: {
-        const std::uint8_t* f = pool + (next++ % frames) * px.size();
-        benchmark::DoNotOptimize(read_all(f, px.size()));
-        break;
-      }
+      case Part::FloorCold: benchmark::DoNotOptimize(read_all(cold_frame(), px.size())); break;
       case Part::FullCold: {
-        const std::uint8_t* f = pool + (next++ % frames) * px.size();
+        const std::uint8_t* f = cold_frame();
         benchmark::DoNotOptimize(metric
                                      .evaluate_rgb(nae::ImageView(f, s.w, s.h, stride, 3),
                                                    nae::ImageView(f + 1, s.w, s.h, stride, 3),
