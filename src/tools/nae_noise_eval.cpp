@@ -1,9 +1,12 @@
 // nae-noise-eval: the paper's Table III on real photographs.
-//   nae-noise-eval [--trials N] [--seed S] [--verbose] IMAGE...
+//   nae-noise-eval [--trials N] [--seed S] [--verbose] [--pca-patch K] [--pca-iterations N]
+//                  [--pca-max-patches N] IMAGE...
 // Each image is converted to gray, i.i.d. Gaussian noise of sigma 1, 5, 10 is
 // added (fixed seed, rounded and clipped to 8 bits) and the noise level is
-// estimated by the masked estimator (paper eq. 6-8) and by whole-image
-// Immerkaer.  Over all images x trials: b = |E(est) - sigma|,
+// estimated by the masked estimator (paper eq. 6-8), by whole-image
+// Immerkaer and by the patch-PCA estimator (Chen et al. 2015 with iterated
+// weak-texture selection, src/metric/pca_noise_estimator.hpp; third row).
+// Over all images x trials: b = |E(est) - sigma|,
 // s = sqrt(E((est - E(est))^2)), MSE = b^2 + s^2 (paper eq. 12, after Chen et al.).
 #include <algorithm>
 #include <chrono>
@@ -19,6 +22,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "metric/noise_estimator.hpp"
+#include "metric/pca_noise_estimator.hpp"
 
 namespace {
 
@@ -28,6 +32,8 @@ struct Method {
 };
 const Method kMethods[] = {{"masked (ours)", nae::NoiseMethod::Masked},
                            {"Immerkaer whole-image", nae::NoiseMethod::WholeImage}};
+const char* const kPcaName = "pca (Chen 2015)";
+constexpr int kRows = 3;  // masked, whole-image, pca
 const double kSigmas[] = {1.0, 5.0, 10.0};
 
 struct Stats {
@@ -36,7 +42,8 @@ struct Stats {
 };
 
 void usage(FILE* out) {
-  std::fprintf(out, "usage: nae-noise-eval [--trials N] [--seed S] [--verbose] IMAGE...\n");
+  std::fprintf(out, "usage: nae-noise-eval [--trials N] [--seed S] [--verbose] [--pca-patch K]\n"
+                   "                      [--pca-iterations N] [--pca-max-patches N] IMAGE...\n");
 }
 
 }  // namespace
@@ -46,6 +53,7 @@ int main(int argc, char** argv) {
   unsigned long seed = 20190101;
   bool verbose = false;
   std::vector<std::string> files;
+  nae::PcaNoiseParams pca_params;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
@@ -61,6 +69,21 @@ int main(int argc, char** argv) {
         return 2;
       }
       if (a == "--trials") trials = v; else seed = static_cast<unsigned long>(v);
+    } else if ((a == "--pca-patch" || a == "--pca-iterations" || a == "--pca-max-patches") &&
+               i + 1 < argc) {
+      char* end = nullptr;
+      const long v = std::strtol(argv[++i], &end, 10);
+      nae::PcaNoiseParams p = pca_params;
+      if (a == "--pca-patch") p.patch_size = static_cast<int>(std::clamp(v, -1l, 1000l));
+      else if (a == "--pca-iterations") p.refine_iterations = static_cast<int>(std::clamp(v, -1l, 1000l));
+      else p.max_patches = static_cast<std::uint32_t>(std::clamp(v, 0l, 100000000l));
+      const std::string err = p.validate();
+      if (*end != '\0' || !err.empty()) {
+        std::fprintf(stderr, "nae-noise-eval: bad value for %s: %s\n", a.c_str(),
+                     err.empty() ? "not an integer" : err.c_str());
+        return 2;
+      }
+      pca_params = p;
     } else if (!a.empty() && a[0] == '-') {
       std::fprintf(stderr, "nae-noise-eval: unknown option '%s'\n", a.c_str());
       usage(stderr);
@@ -76,7 +99,8 @@ int main(int argc, char** argv) {
   cv::setNumThreads(1);
 
   nae::NoiseEstimator estimator;
-  Stats stats[2];
+  nae::PcaNoiseScratch pca_scratch;
+  Stats stats[kRows];
   int failures = 0, used = 0;
   std::vector<std::uint8_t> noisy;
   for (std::size_t fi = 0; fi < files.size(); ++fi) {
@@ -114,6 +138,16 @@ int main(int argc, char** argv) {
                         clean.cols, clean.rows, kSigmas[si], t, kMethods[mi].name, e.sigma,
                         static_cast<unsigned long long>(e.samples), e.fallback ? ", fallback" : "");
         }
+        const auto t0 = std::chrono::steady_clock::now();
+        const nae::PcaNoiseResult p = nae::estimate_noise_pca(view, pca_params, pca_scratch);
+        const auto t1 = std::chrono::steady_clock::now();
+        stats[2].est[si].push_back(p.sigma);
+        stats[2].ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+        if (verbose)
+          std::printf("%s %dx%d sigma=%g trial=%ld %s: %.4f (patches=%llu, chen=%.4f%s)\n",
+                      files[fi].c_str(), clean.cols, clean.rows, kSigmas[si], t, kPcaName, p.sigma,
+                      static_cast<unsigned long long>(p.patches), p.chen_sigma,
+                      p.valid ? "" : ", invalid");
       }
   }
   if (used == 0) {
@@ -124,9 +158,9 @@ int main(int argc, char** argv) {
   std::printf("| method | s(1) | b(1) | MSE(1) | s(5) | b(5) | MSE(5) | s(10) | b(10) | MSE(10) | "
               "ms min | ms mean | ms max |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-  double mse[2][3] = {};
-  for (int mi = 0; mi < 2; ++mi) {
-    std::printf("| %s |", kMethods[mi].name);
+  double mse[kRows][3] = {};
+  for (int mi = 0; mi < kRows; ++mi) {
+    std::printf("| %s |", mi < 2 ? kMethods[mi].name : kPcaName);
     for (int si = 0; si < 3; ++si) {
       const std::vector<double>& v = stats[mi].est[si];
       double mean = 0;
@@ -149,5 +183,8 @@ int main(int argc, char** argv) {
   std::printf("MSE ratio whole-image / masked: sigma 1: %.2fx, sigma 5: %.2fx, sigma 10: %.2fx\n",
               mse[1][0] / std::max(mse[0][0], 1e-300), mse[1][1] / std::max(mse[0][1], 1e-300),
               mse[1][2] / std::max(mse[0][2], 1e-300));
+  std::printf("MSE ratio whole-image / pca: sigma 1: %.2fx, sigma 5: %.2fx, sigma 10: %.2fx\n",
+              mse[1][0] / std::max(mse[2][0], 1e-300), mse[1][1] / std::max(mse[2][1], 1e-300),
+              mse[1][2] / std::max(mse[2][2], 1e-300));
   return failures ? 1 : 0;
 }

@@ -20,3 +20,8 @@ test('baseline_metrics', baseline_test_exe, protocol: 'gtest', suite: 'metric', 
 # nae-eval (issue 8): small simulated sweep, CSV/PNG outputs, bad input.
 test('nae_eval', metric_tool_python, args: [files('eval_test.py'), nae_eval_exe],
   suite: 'metric', timeout: 300)
+
+# Patch-PCA noise estimator (issue 3 stretch goal).
+pca_noise_test_exe = executable('test_pca_noise_estimator', 'test_pca_noise_estimator.cpp',
+  dependencies: [nae_core_dep, gtest_dep])
+test('pca_noise_estimator', pca_noise_test_exe, protocol: 'gtest', suite: 'metric', timeout: 120)
