@@ -32,7 +32,19 @@ struct NoiseEstimate {
   bool fallback = false;          // masked method fell back to whole-image Immerkaer
   std::uint32_t threshold_m2 = 0; // percentile threshold on gx^2+gy^2 (masked method)
   bool valid = false;             // false when the plane is smaller than 3x3
+  int passes = 0;                 // noise passes (scan_noise) run, 2 after a bracket miss
 };
+
+// Rows of the sampled key histogram that brackets the percentile: one in 8 for
+// frames of 64+ interior rows and 64 Ki+ interior pixels (135 rows, 259 k keys
+// at 1080p), every row for smaller frames.
+constexpr int kKeySampleRowStep = 8;
+constexpr int key_sample_row_step(int interior_width, int interior_height) {
+  return (interior_height >= 8 * kKeySampleRowStep &&
+          static_cast<long long>(interior_width) * interior_height >= 65536)
+             ? kKeySampleRowStep
+             : 1;
+}
 
 // sqrt(pi/2) / 6: Immerkaer's normaliser (the paper's eq. 8 drops the 1/6).
 constexpr double kImmerkaerScale = 0.20888568955258338;
@@ -49,6 +61,19 @@ class NoiseEstimator {
   // histogram (detail::kKeyCount bins over the interior), as QualityMetric does.
   NoiseEstimate estimate_with_key_histogram(const ImageView& plane, const std::uint32_t* key_hist);
 
+  // The percentile without a full key histogram: a sampled histogram
+  // (detail::GradientScan::key_sample, detail::kSampleBins bins holding `total`
+  // keys) sets a bracket around it, a gradient pass counts the keys in and
+  // below the bracket, and estimate_with_bracket() reads the exact percentile off
+  // those counts.  bracket_percentile() returns false when the percentile may
+  // lie above detail::kNoise16MaxThreshold: use a full histogram then.
+  bool bracket_percentile(const std::uint32_t* sample, std::uint64_t total,
+                          detail::KeyBracket& bracket) const;
+  // Same result as estimate_with_key_histogram.  If the percentile fell outside
+  // the bracket (rows unlike the sampled ones), the full histogram is built and
+  // the estimate takes one more pass (NoiseEstimate::passes).
+  NoiseEstimate estimate_with_bracket(const ImageView& plane, const detail::KeyBracket& bracket);
+
   // Threshold on m2 = gx^2+gy^2 for the p-th percentile of a key histogram
   // holding `total` samples: nearest rank ceil(p*total), ties included.
   static std::uint32_t percentile_threshold_m2(const std::uint32_t* key_hist, std::uint64_t total,
@@ -56,9 +81,14 @@ class NoiseEstimator {
 
  private:
   NoiseEstimate whole_image(const ImageView& plane);
+  NoiseEstimate exact_masked(const ImageView& plane);
+  NoiseEstimate finish_masked(const ImageView& plane, std::uint32_t threshold_m2,
+                              const detail::NoiseSums& sums, int passes);
   NoiseParams params_;
   detail::Scratch scratch_;
-  std::vector<std::uint32_t> key_hist_;
+  detail::KeyBracket bracket_;
+  std::vector<std::uint32_t> key_hist_;     // exact (kKeyCount bins), built only when needed
+  std::vector<std::uint32_t> sample_hist_;  // detail::kSampleBins
   std::vector<std::uint8_t> packed_;
 };
 

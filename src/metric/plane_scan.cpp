@@ -16,8 +16,21 @@
 // the library still runs on any x86-64 (and builds on other architectures).
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #define NAE_HAVE_AVX2_KERNELS 1
+// GCC 12's AVX-512 intrinsics pass _mm512_undefined_epi32() as a don't-care
+// operand, which -Wmaybe-uninitialized reports inside the header when inlined
+// (GCC PR 105593); the warning is silenced for the header's lines only.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <immintrin.h>
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 #define NAE_AVX2 __attribute__((target("avx2")))
+// AVX-512 (BW for 16-bit lanes, VBMI2 for vpcompressw), also picked at run time.
+#define NAE_HAVE_AVX512_KERNELS 1
+#define NAE_AVX512 __attribute__((target("avx512f,avx512bw,avx512vl,avx512vbmi2,popcnt")))
 #endif
 
 namespace nae::detail {
@@ -174,9 +187,51 @@ NAE_AVX2 int sobel_keys_avx2(const std::uint8_t* a, const std::uint8_t* b, const
 }
 #endif
 
+#if defined(NAE_HAVE_AVX512_KERNELS)
+struct Taps512 {
+  __m512i l, m, r;
+};
+NAE_AVX512 inline Taps512 load_taps512(const std::uint8_t* p) {
+  return {_mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p))),
+          _mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 1))),
+          _mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 2)))};
+}
+NAE_AVX512 inline void sobel512(const Taps512& a, const Taps512& b, const Taps512& c, __m512i& gx,
+                                __m512i& gy) {
+  const __m512i right = _mm512_add_epi16(_mm512_add_epi16(a.r, c.r), _mm512_add_epi16(b.r, b.r));
+  const __m512i left = _mm512_add_epi16(_mm512_add_epi16(a.l, c.l), _mm512_add_epi16(b.l, b.l));
+  const __m512i bottom = _mm512_add_epi16(_mm512_add_epi16(c.l, c.r), _mm512_add_epi16(c.m, c.m));
+  const __m512i top = _mm512_add_epi16(_mm512_add_epi16(a.l, a.r), _mm512_add_epi16(a.m, a.m));
+  gx = _mm512_sub_epi16(right, left);
+  gy = _mm512_sub_epi16(bottom, top);
+}
+
+NAE_AVX512 int sobel_keys_avx512(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c,
+                                 int iw, std::uint16_t* keys) {
+  const __m512i off = _mm512_set1_epi32(static_cast<int>(kKeyExact));
+  int i = 0;
+  for (; i + 32 <= iw; i += 32) {
+    __m512i gx, gy;
+    sobel512(load_taps512(a + i), load_taps512(b + i), load_taps512(c + i), gx, gy);
+    // As in AVX2: unpack and pack stay within 128-bit lanes, so the order survives.
+    const __m512i plo = _mm512_unpacklo_epi16(gx, gy), phi = _mm512_unpackhi_epi16(gx, gy);
+    const __m512i m2lo = _mm512_madd_epi16(plo, plo), m2hi = _mm512_madd_epi16(phi, phi);
+    const __m512i klo = _mm512_min_epi32(
+        m2lo, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2lo, off), kKeyShift), off));
+    const __m512i khi = _mm512_min_epi32(
+        m2hi, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2hi, off), kKeyShift), off));
+    _mm512_storeu_si512(keys + i, _mm512_packus_epi32(klo, khi));
+  }
+  return i;
+}
+#endif
+
 int best_simd_level() {
 #if defined(NAE_HAVE_AVX2_KERNELS)
-  static const int level = __builtin_cpu_supports("avx2") ? 2 : 1;
+  static const int level = (__builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vbmi2"))
+                               ? 3
+                           : __builtin_cpu_supports("avx2") ? 2
+                                                            : 1;
   return level;
 #elif defined(__SSE2__)
   return 1;
@@ -191,7 +246,10 @@ void sobel_keys(const std::uint8_t* __restrict a, const std::uint8_t* __restrict
                 int simd) {
   int i = 0;
 #if defined(NAE_HAVE_AVX2_KERNELS)
-  if (simd >= 2) i = sobel_keys_avx2(a, b, c, iw, keys);
+#if defined(NAE_HAVE_AVX512_KERNELS)
+  if (simd >= 3) i = sobel_keys_avx512(a, b, c, iw, keys);
+#endif
+  if (simd >= 2) i += sobel_keys_avx2(a + i, b + i, c + i, iw - i, keys + i);
 #endif
 #if defined(__SSE2__)
   if (simd >= 1) {
@@ -221,6 +279,230 @@ void sobel_keys(const std::uint8_t* __restrict a, const std::uint8_t* __restrict
   }
 }
 
+#if defined(NAE_HAVE_AVX2_KERNELS)
+// pshufb controls that move the uint16 lanes selected by an 8-bit mask to the
+// front (left-pack), 4 KB: the AVX2 stand-in for AVX-512's vpcompressw.
+struct PackTable {
+  alignas(16) std::uint8_t ctl[256][16];
+  PackTable() {
+    for (int m = 0; m < 256; ++m) {
+      int j = 0;
+      for (int lane = 0; lane < 8; ++lane)
+        if (m & (1 << lane)) {
+          ctl[m][2 * j] = static_cast<std::uint8_t>(2 * lane);
+          ctl[m][2 * j + 1] = static_cast<std::uint8_t>(2 * lane + 1);
+          ++j;
+        }
+      for (; j < 8; ++j) ctl[m][2 * j] = ctl[m][2 * j + 1] = 0x80;
+    }
+  }
+};
+const PackTable kPackTable;
+
+// Appends the keys k with lo < k <= hi of keys[0, n) to out (room for n + 8)
+// in order, without branches on the data.  Returns the number of keys read
+// (a multiple of 16).
+NAE_AVX2 __attribute__((target("popcnt"))) int select_keys_avx2(
+    const std::uint16_t* keys, int n, std::uint32_t lo, std::uint32_t hi, std::uint16_t* out,
+    std::size_t& m) {
+  const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
+  const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
+  const __m256i zero = _mm256_setzero_si256();
+  int i = 0;
+  for (; i + 16 <= n; i += 16) {
+    const __m256i k = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(keys + i));
+    // Unsigned compares by saturating subtraction: k - lo == 0 <=> k <= lo.
+    const __m256i le_lo = _mm256_cmpeq_epi16(_mm256_subs_epu16(k, lo_v), zero);
+    const __m256i le_hi = _mm256_cmpeq_epi16(_mm256_subs_epu16(k, hi_v), zero);
+    const __m256i sel = _mm256_andnot_si256(le_lo, le_hi);
+    // packs keeps 128-bit lanes: mask bits 0-7 are keys 0-7, bits 16-23 keys 8-15.
+    const unsigned bits = static_cast<unsigned>(_mm256_movemask_epi8(_mm256_packs_epi16(sel, zero)));
+    const unsigned m0 = bits & 0xFFu, m1 = (bits >> 16) & 0xFFu;
+    const __m128i k0 = _mm256_castsi256_si128(k), k1 = _mm256_extracti128_si256(k, 1);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + m),
+                     _mm_shuffle_epi8(k0, _mm_load_si128(reinterpret_cast<const __m128i*>(kPackTable.ctl[m0]))));
+    m += static_cast<std::size_t>(__builtin_popcount(m0));
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + m),
+                     _mm_shuffle_epi8(k1, _mm_load_si128(reinterpret_cast<const __m128i*>(kPackTable.ctl[m1]))));
+    m += static_cast<std::size_t>(__builtin_popcount(m1));
+  }
+  return i;
+}
+#endif
+
+#if defined(NAE_HAVE_AVX512_KERNELS)
+// select_keys_avx2 with vpcompressw; the register form (stored whole) because the
+// memory form is slow on Zen 4.  out needs room for n + 32.  Reads all n keys.
+NAE_AVX512 int select_keys_avx512(const std::uint16_t* keys, int n, std::uint32_t lo,
+                                  std::uint32_t hi, std::uint16_t* out, std::size_t& m) {
+  const __m512i lo_v = _mm512_set1_epi16(static_cast<short>(lo));
+  const __m512i hi_v = _mm512_set1_epi16(static_cast<short>(hi));
+  for (int i = 0; i < n; i += 32) {
+    const __mmask32 valid = n - i >= 32 ? ~__mmask32{0} : static_cast<__mmask32>((1u << (n - i)) - 1u);
+    const __m512i k = _mm512_maskz_loadu_epi16(valid, keys + i);
+    const __mmask32 sel = valid & _mm512_cmpgt_epu16_mask(k, lo_v) & _mm512_cmple_epu16_mask(k, hi_v);
+    _mm512_storeu_si512(out + m, _mm512_maskz_compress_epi16(sel, k));
+    m += static_cast<std::size_t>(__builtin_popcount(sel));
+  }
+  return n;
+}
+#endif
+
+// Appends keys k with lo < k <= hi, from keys[i0, n), branch-free.
+inline void select_keys_scalar(const std::uint16_t* __restrict keys, int i0, int n, std::uint32_t lo,
+                               std::uint32_t hi, std::uint16_t* __restrict out, std::size_t& m) {
+  for (int i = i0; i < n; ++i) {
+    const std::uint32_t k = keys[i];
+    out[m] = static_cast<std::uint16_t>(k);
+    m += (k > lo && k <= hi) ? 1u : 0u;
+  }
+}
+
+// Keys k with lo < k <= hi of keys[0, n), in order, into out (room for n + 32).
+std::size_t select_keys(const std::uint16_t* keys, int n, std::uint32_t lo, std::uint32_t hi,
+                        std::uint16_t* out, int simd) {
+  std::size_t m = 0;
+  int i = 0;
+#if defined(NAE_HAVE_AVX2_KERNELS)
+#if defined(NAE_HAVE_AVX512_KERNELS)
+  if (simd >= 3) i = select_keys_avx512(keys, n, lo, hi, out, m);
+#endif
+  if (simd == 2) i = select_keys_avx2(keys, n, lo, hi, out, m);
+#else
+  (void)simd;
+#endif
+  select_keys_scalar(keys, i, n, lo, hi, out, m);
+  return m;
+}
+
+// Sum of lut[keys[i]], i < n.  Below the gamma cut the LUT is 0, and in most
+// frames most keys are: only keys >= zero_below are looked up.
+std::uint64_t lut_sum(const std::uint16_t* __restrict keys, int n, const std::uint16_t* __restrict lut,
+                      std::uint32_t zero_below, std::uint16_t* __restrict picked, int simd) {
+  std::uint64_t s0 = 0, s1 = 0;
+  if (zero_below == 0 || simd < 2) {
+    int i = 0;
+    for (; i + 2 <= n; i += 2) {
+      s0 += lut[keys[i]];
+      s1 += lut[keys[i + 1]];
+    }
+    if (i < n) s0 += lut[keys[i]];
+    return s0 + s1;
+  }
+  const std::size_t m = select_keys(keys, n, zero_below - 1, 0xFFFFu, picked, simd);
+  std::size_t j = 0;
+  for (; j + 2 <= m; j += 2) {
+    s0 += lut[picked[j]];
+    s1 += lut[picked[j + 1]];
+  }
+  if (j < m) s0 += lut[picked[j]];
+  return s0 + s1;
+}
+
+void key_histogram_row(const std::uint16_t* __restrict keys, int n, std::uint32_t* __restrict kh) {
+  int i = 0;
+  // A flat run increments one bin: one add per 16 keys, not a chain of 16.
+  for (; i + 16 <= n; i += 16) {
+    if (uniform16(keys + i)) {
+      kh[keys[i]] += 16;
+      continue;
+    }
+    for (int j = i; j < i + 16; ++j) ++kh[keys[j]];
+  }
+  for (; i < n; ++i) ++kh[keys[i]];
+}
+
+// sample_bin_of() for a row, 8 keys per SSE2 step (min by saturating subtraction),
+// then four sub-histograms, as in histogram_row.  `bins` has room for n keys.
+void sample_row(const std::uint16_t* __restrict keys, int n, std::uint16_t* __restrict bins,
+                std::uint32_t* __restrict s4) {
+  int i = 0;
+#if defined(__SSE2__)
+  const __m128i base = _mm_set1_epi16(static_cast<short>(kSampleExact - (kSampleExact >> kSampleShift)));
+  const __m128i over = _mm_set1_epi16(static_cast<short>(kSampleOverflowBin));
+  for (; i + 8 <= n; i += 8) {
+    const __m128i k = _mm_loadu_si128(reinterpret_cast<const __m128i*>(keys + i));
+    const __m128i coarse = _mm_add_epi16(base, _mm_srli_epi16(k, kSampleShift));
+    const __m128i bin = _mm_sub_epi16(k, _mm_subs_epu16(k, coarse));  // min(k, coarse)
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(bins + i), _mm_sub_epi16(bin, _mm_subs_epu16(bin, over)));
+  }
+#endif
+  for (; i < n; ++i) bins[i] = static_cast<std::uint16_t>(sample_bin_of(keys[i]));
+  i = 0;
+  for (; i + 4 <= n; i += 4) {
+    ++s4[bins[i]];
+    ++s4[kSampleBins + bins[i + 1]];
+    ++s4[2 * kSampleBins + bins[i + 2]];
+    ++s4[3 * kSampleBins + bins[i + 3]];
+  }
+  for (; i < n; ++i) ++s4[bins[i]];
+}
+
+// Sum of the eight uint16 lanes of v.
+#if defined(__SSE2__)
+inline std::uint64_t sum_u16(__m128i v) {
+  const __m128i zero = _mm_setzero_si128();
+  const __m128i s = _mm_add_epi32(_mm_unpacklo_epi16(v, zero), _mm_unpackhi_epi16(v, zero));
+  alignas(16) std::uint32_t s4[4];
+  _mm_store_si128(reinterpret_cast<__m128i*>(s4), s);
+  return static_cast<std::uint64_t>(s4[0]) + s4[1] + s4[2] + s4[3];
+}
+#endif
+
+#if defined(NAE_HAVE_AVX512_KERNELS)
+// Keys < lo and == lo among keys[0, n) (multiple of 32 returned), by mask popcounts.
+NAE_AVX512 int count_below_avx512(const std::uint16_t* keys, int n, std::uint32_t lo,
+                                  std::uint64_t& below, std::uint64_t& at_lo) {
+  const __m512i lo_v = _mm512_set1_epi16(static_cast<short>(lo));
+  int i = 0;
+  for (; i + 32 <= n; i += 32) {
+    const __m512i k = _mm512_loadu_si512(keys + i);
+    below += static_cast<std::uint64_t>(__builtin_popcount(_mm512_cmplt_epu16_mask(k, lo_v)));
+    at_lo += static_cast<std::uint64_t>(__builtin_popcount(_mm512_cmpeq_epi16_mask(k, lo_v)));
+  }
+  return i;
+}
+#endif
+
+// KeyBracket counting for one row of keys: keys < lo and == lo counted with
+// vector compares, keys in (lo, hi] (a few percent) selected and binned.
+void count_bracket_row(const std::uint16_t* __restrict keys, int n, KeyBracket& kb, int simd) {
+  kb.row.resize(static_cast<std::size_t>(n) + 32);
+  const std::uint32_t lo = kb.lo, hi = kb.hi;
+  std::uint64_t below = 0, at_lo = 0;
+  int i = 0;
+#if defined(NAE_HAVE_AVX512_KERNELS)
+  if (simd >= 3) i = count_below_avx512(keys, n, lo, below, at_lo);
+#endif
+#if defined(__SSE2__)
+  if (simd >= 1) {
+    const __m128i lo_v = _mm_set1_epi16(static_cast<short>(lo));
+    const __m128i zero = _mm_setzero_si128();
+    while (i + 8 <= n) {
+      // uint16 lane counters gain at most 1 per step: flushed every 32768 steps.
+      __m128i ge_acc = zero, eq_acc = zero;
+      const int i0 = i;
+      for (int steps = 0; steps < 32768 && i + 8 <= n; ++steps, i += 8) {
+        const __m128i k = _mm_loadu_si128(reinterpret_cast<const __m128i*>(keys + i));
+        ge_acc = _mm_sub_epi16(ge_acc, _mm_cmpeq_epi16(_mm_subs_epu16(lo_v, k), zero));  // k >= lo
+        eq_acc = _mm_sub_epi16(eq_acc, _mm_cmpeq_epi16(k, lo_v));
+      }
+      below += static_cast<std::uint64_t>(i - i0) - sum_u16(ge_acc);
+      at_lo += sum_u16(eq_acc);
+    }
+  }
+#endif
+  for (; i < n; ++i) {
+    below += keys[i] < lo ? 1u : 0u;
+    at_lo += keys[i] == lo ? 1u : 0u;
+  }
+  kb.below += below;
+  kb.at_lo += at_lo;
+  std::uint16_t* sel = kb.row.data();
+  const std::size_t m = select_keys(keys, n, lo, hi, sel, simd);
+  for (std::size_t j = 0; j < m; ++j) ++kb.bins[sel[j] - lo - 1];
+}
+
 }  // namespace
 
 void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratch, int simd) {
@@ -234,7 +516,7 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
     h4 = scratch.hist4.data();
   }
   RowSource src(v, scratch);
-  const bool sobel = (spec.lut && spec.cell_sums) || spec.key_hist;
+  const bool sobel = (spec.lut && spec.cell_sums) || spec.key_hist || spec.key_sample || spec.bracket;
   if (w < 3 || h < 3 || !sobel) {
     if (h4)
       for (int y = 0; y < h; ++y) histogram_row(src.get(y), w, h4);
@@ -243,8 +525,22 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
     scratch.keys.resize(static_cast<std::size_t>(iw));
     std::uint16_t* keys = scratch.keys.data();
     const bool map = spec.lut && spec.cell_sums;
+    const int step = std::max(1, spec.key_sample_row_step);
+    const std::uint32_t zero_below = std::min<std::uint32_t>(spec.lut_zero_below, 65535u);
+    KeyBracket* bracket = spec.bracket;
+    scratch.picked.resize(static_cast<std::size_t>(iw) + 32);
+    std::uint16_t* picked = scratch.picked.data();
+    const bool every_row = map || h4 || spec.key_hist || bracket;
+    std::uint32_t* sample4 = nullptr;
+    if (spec.key_sample) {
+      scratch.sample4.assign(4 * kSampleBins, 0u);
+      sample4 = scratch.sample4.data();
+    }
     int cell_row = 0;
     for (int y = 1; y < h - 1; ++y) {
+      const int iy = y - 1;
+      std::uint32_t* sample = (spec.key_sample && iy % step == 0) ? spec.key_sample : nullptr;
+      if (!every_row && !sample) continue;  // a key sample alone reads only its rows
       const std::uint8_t* r0 = src.get(y - 1);
       const std::uint8_t* r1 = src.get(y);
       const std::uint8_t* r2 = src.get(y + 1);
@@ -253,49 +549,30 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
         histogram_row(r1, w, h4);
         if (y == h - 2) histogram_row(r2, w, h4);
       }
+      if (!map && !spec.key_hist && !bracket && !sample) continue;
       sobel_keys(r0, r1, r2, iw, keys, simd);
+      if (sample) sample_row(keys, iw, picked, sample4);
+      if (bracket) count_bracket_row(keys, iw, *bracket, simd);
+      if (spec.key_hist) key_histogram_row(keys, iw, spec.key_hist);
       if (map) {
-        const int iy = y - 1;
         while (iy >= spec.row_bounds[cell_row + 1]) ++cell_row;
         std::uint64_t* cells = spec.cell_sums + static_cast<std::ptrdiff_t>(cell_row) * spec.grid_cols;
-        const std::uint16_t* __restrict lut = spec.lut;
-        std::uint32_t* __restrict kh = spec.key_hist;
+        const std::uint16_t* lut = spec.lut;
         for (int c = 0; c < spec.grid_cols; ++c) {
-          std::uint64_t s = 0;
-          const int x1 = spec.col_bounds[c + 1];
-          if (kh) {
-            int i = spec.col_bounds[c];
-            // A flat run increments one bin: one add per 16 keys, not a chain of 16.
-            for (; i + 16 <= x1; i += 16) {
-              if (uniform16(keys + i)) {
-                s += 16u * lut[keys[i]];
-                kh[keys[i]] += 16;
-                continue;
-              }
-              for (int j = i; j < i + 16; ++j) {
-                s += lut[keys[j]];
-                ++kh[keys[j]];
-              }
-            }
-            for (; i < x1; ++i) {
-              s += lut[keys[i]];
-              ++kh[keys[i]];
-            }
-          } else {
-            for (int i = spec.col_bounds[c]; i < x1; ++i) s += lut[keys[i]];
-          }
-          cells[c] += s;
+          const int x0 = spec.col_bounds[c];
+          cells[c] += lut_sum(keys + x0, spec.col_bounds[c + 1] - x0, lut, zero_below, picked, simd);
         }
-      } else {
-        std::uint32_t* __restrict kh = spec.key_hist;
-        for (int i = 0; i < iw; ++i) ++kh[keys[i]];
       }
     }
-
   }
   if (h4) {
     for (int k = 0; k < 256; ++k)
       spec.intensity_hist[k] += h4[k] + h4[k + 256] + h4[k + 512] + h4[k + 768];
+  }
+  if (spec.key_sample && !scratch.sample4.empty()) {
+    const std::uint32_t* s4 = scratch.sample4.data();
+    for (std::uint32_t k = 0; k < kSampleBins; ++k)
+      spec.key_sample[k] += s4[k] + s4[k + kSampleBins] + s4[k + 2 * kSampleBins] + s4[k + 3 * kSampleBins];
   }
 }
 
@@ -330,10 +607,9 @@ void noise_row_scalar(const std::uint8_t* __restrict a, const std::uint8_t* __re
 }
 
 #if defined(__SSE2__)
-// Largest threshold the 16-bit test handles exactly: |g| is clamped to 181 so
-// min(|gx|,181)^2 + min(|gy|,181)^2 <= 65522 fits uint16, and any clamped pixel
-// reads >= 181^2 = 32761 > m2_max.
-constexpr std::uint32_t kNoise16MaxThreshold = 32760;
+// kNoise16MaxThreshold: |g| is clamped to 181 so min(|gx|,181)^2 +
+// min(|gy|,181)^2 <= 65522 fits uint16, and any clamped pixel reads >= 181^2 =
+// 32761 > the threshold.
 
 // Returns the first column not processed (multiple of 8 below iw).
 int noise_row_sse2(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c, int iw,
@@ -421,6 +697,43 @@ NAE_AVX2 int noise_row_avx2(const std::uint8_t* a, const std::uint8_t* b, const 
 }
 #endif
 
+#if defined(NAE_HAVE_AVX512_KERNELS)
+NAE_AVX512 int noise_row_avx512(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c,
+                                int iw, std::uint32_t thr16, int tl, int th, std::uint64_t& sum_out,
+                                std::uint64_t& cnt_out) {
+  const __m512i clamp = _mm512_set1_epi16(181);
+  const __m512i thr = _mm512_set1_epi16(static_cast<short>(thr16));
+  const __m512i lo = _mm512_set1_epi16(static_cast<short>(tl));
+  const __m512i hi = _mm512_set1_epi16(static_cast<short>(th));
+  const __m512i ones = _mm512_set1_epi16(1);
+  int i = 0;
+  while (i + 32 <= iw) {
+    // int32 lanes: at most 2 * 4080 per lane per step, flushed every 4096 steps.
+    __m512i acc_sum = _mm512_setzero_si512();
+    std::uint64_t cnt = 0;
+    for (int steps = 0; steps < 4096 && i + 32 <= iw; ++steps, i += 32) {
+      const Taps512 ta = load_taps512(a + i), tb = load_taps512(b + i), tc = load_taps512(c + i);
+      __m512i gx, gy;
+      sobel512(ta, tb, tc, gx, gy);
+      const __m512i ax = _mm512_min_epi16(_mm512_abs_epi16(gx), clamp);
+      const __m512i ay = _mm512_min_epi16(_mm512_abs_epi16(gy), clamp);
+      const __m512i m2 = _mm512_add_epi16(_mm512_mullo_epi16(ax, ax), _mm512_mullo_epi16(ay, ay));
+      const __mmask32 take = _mm512_cmple_epu16_mask(m2, thr) & _mm512_cmpge_epu16_mask(tb.m, lo) &
+                             _mm512_cmple_epu16_mask(tb.m, hi);
+      const __m512i va = _mm512_sub_epi16(_mm512_add_epi16(ta.l, ta.r), _mm512_add_epi16(ta.m, ta.m));
+      const __m512i vb = _mm512_sub_epi16(_mm512_add_epi16(tb.l, tb.r), _mm512_add_epi16(tb.m, tb.m));
+      const __m512i vc = _mm512_sub_epi16(_mm512_add_epi16(tc.l, tc.r), _mm512_add_epi16(tc.m, tc.m));
+      const __m512i r = _mm512_sub_epi16(_mm512_add_epi16(va, vc), _mm512_add_epi16(vb, vb));
+      acc_sum = _mm512_add_epi32(acc_sum, _mm512_madd_epi16(_mm512_maskz_abs_epi16(take, r), ones));
+      cnt += static_cast<std::uint64_t>(__builtin_popcount(take));
+    }
+    sum_out += static_cast<std::uint32_t>(_mm512_reduce_add_epi32(acc_sum));
+    cnt_out += cnt;
+  }
+  return i;
+}
+#endif
+
 }  // namespace
 
 NoiseSums scan_noise(const ImageView& v, std::uint32_t m2_max, int tau_low, int tau_high,
@@ -446,8 +759,13 @@ NoiseSums scan_noise(const ImageView& v, std::uint32_t m2_max, int tau_low, int 
     int i = 0;
 #if defined(__SSE2__)
 #if defined(NAE_HAVE_AVX2_KERNELS)
+#if defined(NAE_HAVE_AVX512_KERNELS)
+    if (level16 >= 3)
+      i = noise_row_avx512(a, b, c, iw, thr16, tau_low, tau_high, out.sum_abs, out.count);
+#endif
     if (level16 >= 2)
-      i = noise_row_avx2(a, b, c, iw, thr16, tau_low, tau_high, out.sum_abs, out.count);
+      i += noise_row_avx2(a + i, b + i, c + i, iw - i, thr16, tau_low, tau_high, out.sum_abs,
+                          out.count);
 #endif
     // SSE2 takes the remaining 8-column blocks after AVX2's 16-column ones.
     if (level16 >= 1)
@@ -457,6 +775,14 @@ NoiseSums scan_noise(const ImageView& v, std::uint32_t m2_max, int tau_low, int 
     noise_row_scalar(a, b, c, i, iw, m2_max, tau_low, tau_high, out.sum_abs, out.count);
   }
   return out;
+}
+
+void KeyBracket::reset(std::uint32_t lo_key, std::uint32_t hi_key) {
+  hi = std::min(hi_key, kNoise16MaxThreshold);
+  lo = std::min(lo_key, hi);
+  below = 0;
+  at_lo = 0;
+  bins.assign(hi - lo, 0u);
 }
 
 }  // namespace nae::detail

@@ -105,7 +105,8 @@ namespace {
 // g~ * 65535 per key for threshold gamma: evaluated at the key's m2 (exact keys) or
 // its bucket midpoint (64-wide buckets above m2 = 32768); the gamma cut is exact on
 // m2 when the threshold falls in the exact range (gamma < 0.1255).
-void fill_lut(std::vector<std::uint16_t>& lut, double gamma, double lambda) {
+// Returns the first key whose entry is not 0 (kKeyCount if none).
+std::uint32_t fill_lut(std::vector<std::uint16_t>& lut, double gamma, double lambda) {
   lut.assign(detail::kKeyCount, 0);
   const double cut = gamma * kMaxSobelMagnitude;
   for (std::uint32_t k = 0; k < detail::kKeyCount; ++k) {
@@ -117,6 +118,9 @@ void fill_lut(std::vector<std::uint16_t>& lut, double gamma, double lambda) {
         (mag < cut) ? 0.0 : map_gradient_exact(mag / kMaxSobelMagnitude, gamma, lambda);
     lut[k] = static_cast<std::uint16_t>(std::lround(std::clamp(v, 0.0, 1.0) * detail::kLutScale));
   }
+  std::uint32_t first = 0;
+  while (first < detail::kKeyCount && lut[first] == 0) ++first;
+  return first;
 }
 
 }  // namespace
@@ -137,13 +141,13 @@ void QualityMetric::set_params(const MetricParams& params) {
 }
 
 void QualityMetric::build_lut() {
-  fill_lut(lut_, params_.gamma, params_.lambda);
+  lut_zero_below_ = fill_lut(lut_, params_.gamma, params_.lambda);
   robust_lut_gamma_ = -1.0;  // params changed: the robust LUT is stale
 }
 
 void QualityMetric::build_robust_lut(double gamma) {
   if (gamma == robust_lut_gamma_) return;  // quantised gamma: video frames reuse it
-  fill_lut(robust_lut_, gamma, params_.lambda);
+  robust_lut_zero_below_ = fill_lut(robust_lut_, gamma, params_.lambda);
   robust_lut_gamma_ = gamma;
 }
 
@@ -158,6 +162,7 @@ void QualityMetric::apply_noise_gamma(const ImageView& luma, MetricResult& out) 
   cell_sums_.assign(cell_sums_.size(), 0);
   detail::GradientScan spec;
   spec.lut = robust_lut_.data();
+  spec.lut_zero_below = robust_lut_zero_below_;
   spec.row_bounds = row_bounds_.data();
   spec.col_bounds = col_bounds_.data();
   spec.grid_rows = used_rows_;
@@ -212,16 +217,33 @@ void QualityMetric::scan_luma(const ImageView& luma, bool want_key_hist, MetricR
   below_noise_ = false;
   setup_grid(want_gradient ? luma.width - 2 : 0, want_gradient ? luma.height - 2 : 0);
   if (want_intensity) intensity_hist_.assign(256, 0);
-  if (want_key_hist) key_hist_.assign(detail::kKeyCount, 0);
+  // The noise percentile: a sampled key histogram brackets it and pass 1
+  // counts the bracket (or, rarely, builds the full histogram).
+  use_bracket_ = false;
+  if (want_key_hist) {
+    const int iw = luma.width - 2, ih = luma.height - 2;
+    const int step = key_sample_row_step(iw, ih);
+    sample_hist_.assign(detail::kSampleBins, 0);
+    detail::GradientScan sample_spec;
+    sample_spec.key_sample = sample_hist_.data();
+    sample_spec.key_sample_row_step = step;
+    detail::scan_gradient(luma, sample_spec, scratch_);
+    const std::uint64_t total =
+        static_cast<std::uint64_t>(iw) * static_cast<std::uint64_t>(detail::sampled_rows(ih, step));
+    use_bracket_ = noise_.bracket_percentile(sample_hist_.data(), total, bracket_);
+    if (!use_bracket_) key_hist_.assign(detail::kKeyCount, 0);
+  }
 
   detail::GradientScan spec;
   spec.lut = lut_.data();
+  spec.lut_zero_below = lut_zero_below_;
   spec.row_bounds = row_bounds_.data();
   spec.col_bounds = col_bounds_.data();
   spec.grid_rows = used_rows_;
   spec.grid_cols = used_cols_;
   spec.cell_sums = cell_sums_.empty() ? nullptr : cell_sums_.data();
-  spec.key_hist = want_key_hist ? key_hist_.data() : nullptr;
+  spec.key_hist = (want_key_hist && !use_bracket_) ? key_hist_.data() : nullptr;
+  spec.bracket = use_bracket_ ? &bracket_ : nullptr;
   spec.intensity_hist = want_intensity ? intensity_hist_.data() : nullptr;
   detail::scan_gradient(luma, spec, scratch_);
   if (want_intensity) finish_intensity(luma, out);
@@ -345,7 +367,8 @@ MetricResult QualityMetric::evaluate(const ImageView& in) {
   const bool noise = luma.width >= 3 && luma.height >= 3;
   scan_luma(luma, noise, out);
   if (noise) {
-    const NoiseEstimate e = noise_.estimate_with_key_histogram(luma, key_hist_.data());
+    const NoiseEstimate e = use_bracket_ ? noise_.estimate_with_bracket(luma, bracket_)
+                                         : noise_.estimate_with_key_histogram(luma, key_hist_.data());
     out.noise = e.sigma;
     out.noise_samples = e.samples;
     out.noise_fallback = e.fallback;

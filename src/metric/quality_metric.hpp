@@ -150,10 +150,15 @@ class QualityMetric {
   std::vector<std::uint16_t> lut_;        // g~ * 65535 per Sobel key
   std::vector<std::uint16_t> robust_lut_; // same for the last gamma_eff (NoiseAwareRobust)
   double robust_lut_gamma_ = -1.0;
+  std::uint32_t lut_zero_below_ = 0;         // first non-zero entry of lut_
+  std::uint32_t robust_lut_zero_below_ = 0;  // ... of robust_lut_
   bool gradient_informative_ = false;  // last frame: E(G) > 0 (whatever K_g scales it by)
   bool below_noise_ = false;       // last frame: no gradient above gamma_eff, some above gamma
   double paper_gradient_ = 0.0;    // its L_gradient with the paper's gamma
-  std::vector<std::uint32_t> key_hist_;   // Sobel key histogram of the noise plane
+  std::vector<std::uint32_t> sample_hist_;  // sampled key histogram (detail::kSampleBins)
+  detail::KeyBracket bracket_;              // pass-1 counts around the noise percentile
+  bool use_bracket_ = false;                // else key_hist_ holds the full histogram
+  std::vector<std::uint32_t> key_hist_;     // full key histogram, only when needed
   std::vector<std::uint32_t> intensity_hist_;
   std::vector<std::uint64_t> cell_sums_;
   std::vector<int> row_bounds_, col_bounds_;

@@ -1,7 +1,7 @@
 # tests of metric
 metric_test_exe = executable('test_metric',
   'test_quality_metric.cpp', 'test_noise_estimator.cpp', 'test_degenerate.cpp',
-  'test_kernels.cpp',
+  'test_kernels.cpp', 'test_percentile_bracket.cpp',
   dependencies: [nae_core_dep, gtest_dep])
 test('metric', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300)
 

@@ -25,20 +25,27 @@ TEST(Kernels, SimdAndScalarAgree) {
   std::vector<std::uint16_t> lut(detail::kKeyCount);
   for (std::uint32_t k = 0; k < detail::kKeyCount; ++k)
     lut[k] = static_cast<std::uint16_t>(std::lround(m.mapped_gradient_lut(detail::key_first_m2(k)) * 65535.0));
+  std::uint32_t zero_below = 0;  // this LUT's own gamma cut
+  while (lut[zero_below] == 0) ++zero_below;
+  ASSERT_GT(zero_below, 1000u);
   const int rb[] = {0, 5, 20}, cb[] = {0, 3, 9};
-  for (int w : {3, 9, 10, 17, 18, 25, 33, 64, 130}) {
+  for (int w : {3, 9, 10, 17, 18, 25, 33, 34, 35, 64, 66, 97, 130}) {
     for (unsigned seed : {1u, 2u}) {
       const Plane p = seed == 1 ? random_plane(w, 22, seed) : test::structured(w, 22, 3.0, seed);
       const int iw = w - 2;
       const int cbw[] = {0, std::min(cb[1], iw), std::min(cb[2], iw), iw};
-      // Level 0 (scalar) is the reference for SSE2 (1) and AVX2 (2).
+      // Level 0 (scalar) is the reference for SSE2 (1), AVX2 (2) and AVX-512 (3);
+      // levels the CPU lacks run the best it has, so they compare trivially.
       std::vector<std::uint64_t> cells0;
-      std::vector<std::uint32_t> kh0, ih0;
-      for (int level : {0, 1, 2}) {
+      std::vector<std::uint32_t> kh0, ih0, ks0, kb0;
+      std::uint64_t below0 = 0, at_lo0 = 0;
+      std::uint32_t lo = 0, hi = 0;
+      for (int level : {0, 1, 2, 3}) {
         std::vector<std::uint64_t> cells(6, 0);
-        std::vector<std::uint32_t> kh(detail::kKeyCount, 0), ih(256, 0);
+        std::vector<std::uint32_t> kh(detail::kKeyCount, 0), ih(256, 0), ks(detail::kSampleBins, 0);
         detail::GradientScan spec;
         spec.lut = lut.data();
+        spec.lut_zero_below = level == 0 ? 0 : zero_below;  // skipping changes nothing
         spec.row_bounds = rb;
         spec.col_bounds = cbw;
         spec.grid_rows = 2;
@@ -46,16 +53,50 @@ TEST(Kernels, SimdAndScalarAgree) {
         spec.cell_sums = cells.data();
         spec.key_hist = kh.data();
         spec.intensity_hist = ih.data();
+        spec.key_sample = ks.data();
+        spec.key_sample_row_step = 3;
         detail::Scratch scratch;
         detail::scan_gradient(p.view(), spec, scratch, level);
+        // A bracket around the median key of this plane.
+        if (level == 0) {
+          std::uint64_t total = 0, cum = 0;
+          for (std::uint32_t c : kh) total += c;
+          for (std::uint32_t k = 0; k < detail::kKeyCount && cum * 2 < total; ++k) {
+            cum += kh[k];
+            lo = k;
+          }
+          lo = std::min(lo, detail::kNoise16MaxThreshold);
+          hi = std::min(lo + 3000, detail::kNoise16MaxThreshold);
+          lo = lo > 1000 ? lo - 1000 : 0;
+        }
+        detail::KeyBracket kb;
+        kb.reset(lo, hi);
+        detail::GradientScan bspec;
+        bspec.bracket = &kb;
+        detail::scan_gradient(p.view(), bspec, scratch, level);
+        // The bracket's counts are those of the full histogram.
+        std::uint64_t below = 0;
+        for (std::uint32_t k = 0; k < kb.lo; ++k) below += kh[k];
+        EXPECT_EQ(kb.below, below) << w << " level " << level;
+        EXPECT_EQ(kb.at_lo, kh[kb.lo]) << w << " level " << level;
+        for (std::uint32_t k = kb.lo + 1; k <= kb.hi; ++k)
+          ASSERT_EQ(kb.bins[k - kb.lo - 1], kh[k]) << w << " key " << k << " level " << level;
         if (level == 0) {
           cells0 = cells;
           kh0 = kh;
           ih0 = ih;
+          ks0 = ks;
+          below0 = kb.below;
+          at_lo0 = kb.at_lo;
+          kb0 = kb.bins;
         } else {
           EXPECT_EQ(cells, cells0) << w << " level " << level;
           EXPECT_EQ(kh, kh0) << w << " level " << level;
           EXPECT_EQ(ih, ih0) << w << " level " << level;
+          EXPECT_EQ(ks, ks0) << w << " level " << level;
+          EXPECT_EQ(kb.bins, kb0) << w << " level " << level;
+          EXPECT_EQ(kb.below, below0) << w << " level " << level;
+          EXPECT_EQ(kb.at_lo, at_lo0) << w << " level " << level;
         }
         for (std::uint32_t thr : {0u, 50u, 2000u, 32760u, 32761u, 100000u, detail::kMaxM2}) {
           const detail::NoiseSums n = detail::scan_noise(p.view(), thr, 15, 235, scratch, level);
