@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cstddef>
+#include <cstdlib>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -226,18 +227,25 @@ NAE_AVX512 int sobel_keys_avx512(const std::uint8_t* a, const std::uint8_t* b, c
 }
 #endif
 
+// The best level the CPU has, capped by NAE_SIMD_LEVEL=0..3 when set (to time or
+// check the lower levels on a machine that has the higher ones).
 int best_simd_level() {
+  static const int level = [] {
 #if defined(NAE_HAVE_AVX2_KERNELS)
-  static const int level = (__builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vbmi2"))
-                               ? 3
-                           : __builtin_cpu_supports("avx2") ? 2
-                                                            : 1;
-  return level;
+    int best = (__builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vbmi2")) ? 3
+               : __builtin_cpu_supports("avx2")                                              ? 2
+                                                                                             : 1;
 #elif defined(__SSE2__)
-  return 1;
+    int best = 1;
 #else
-  return 0;
+    int best = 0;
 #endif
+    if (const char* cap = std::getenv("NAE_SIMD_LEVEL")) {
+      if (cap[0] >= '0' && cap[0] <= '3' && cap[1] == '\0') best = std::min(best, cap[0] - '0');
+    }
+    return best;
+  }();
+  return level;
 }
 
 // keys[i] for interior column x = i + 1, i in [0, w-2).
@@ -784,5 +792,7 @@ void KeyBracket::reset(std::uint32_t lo_key, std::uint32_t hi_key) {
   at_lo = 0;
   bins.assign(hi - lo, 0u);
 }
+
+int active_simd_level() { return best_simd_level(); }
 
 }  // namespace nae::detail

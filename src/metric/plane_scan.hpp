@@ -112,6 +112,8 @@ struct GradientScan {
 // levels give identical results (tests compare them); the default is the best
 // available.
 constexpr int kSimdBest = 3;
+// The level the kernels run at by default (CPU, capped by NAE_SIMD_LEVEL).
+int active_simd_level();
 void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratch,
                    int simd = kSimdBest);
 

@@ -19,6 +19,7 @@
 #endif
 
 #include "metric/noise_estimator.hpp"
+#include "metric/plane_scan.hpp"
 #include "metric/quality_metric.hpp"
 
 namespace {
@@ -225,6 +226,8 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
 
+  static const char* const kLevelNames[] = {"scalar", "SSE2", "AVX2", "AVX-512"};
+  std::printf("\nkernels: %s (NAE_SIMD_LEVEL=0..3 caps it)\n", kLevelNames[nae::detail::active_simd_level()]);
   std::printf("\nmedian CPU time of this thread.  Two floors, each a plain read of every frame byte:\n"
               "  floor      = the same frame re-read, so it sits in L2/L3 (an in-cache floor);\n"
               "  floor_cold = frames cycled through a %zu MiB pool, so each read comes from DRAM\n"
