@@ -67,6 +67,7 @@ enum {
   PROP_STATE,
   PROP_EVALUATIONS,
   PROP_ACTUATOR,
+  PROP_NOISE_METHOD,
   PROP_TABLE_BASE = 100,  // then one id per entry of nae::gst::param_table()
 };
 
@@ -109,6 +110,19 @@ GType metric_get_type() {
       {0, nullptr, nullptr}};
   if (g_once_init_enter(&type))
     g_once_init_leave(&type, g_enum_register_static("NaeMetric", values));
+  return type;
+}
+
+GType noise_method_get_type() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {static_cast<gint>(nae::NoiseMethod::Masked),
+       "masked Immerkaer on homogeneous unsaturated pixels (paper eq. 6-8)", "masked"},
+      {static_cast<gint>(nae::NoiseMethod::Pca),
+       "patch PCA with weak-texture refinement (not in the paper)", "pca"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type))
+    g_once_init_leave(&type, g_enum_register_static("NaeNoiseMethod", values));
   return type;
 }
 
@@ -164,6 +178,10 @@ void set_property(GObject* object, guint id, const GValue* value, GParamSpec* ps
     case PROP_MODE: s.mode = static_cast<nae::gst::Mode>(g_value_get_enum(value)); break;
     case PROP_METRIC:
       s.metric.kind = static_cast<nae::MetricKind>(g_value_get_enum(value));
+      ++s.metric_serial;
+      break;
+    case PROP_NOISE_METHOD:
+      s.metric.noise_method = static_cast<nae::NoiseMethod>(g_value_get_enum(value));
       ++s.metric_serial;
       break;
     case PROP_CONTROLLER:
@@ -235,6 +253,7 @@ void get_property(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
   switch (id) {
     case PROP_MODE: g_value_set_enum(value, static_cast<gint>(s.mode)); break;
     case PROP_METRIC: g_value_set_enum(value, static_cast<gint>(s.metric.kind)); break;
+    case PROP_NOISE_METHOD: g_value_set_enum(value, static_cast<gint>(s.metric.noise_method)); break;
     case PROP_CONTROLLER: g_value_set_enum(value, static_cast<gint>(s.controller)); break;
     case PROP_CAMERA: g_value_set_string(value, s.camera.empty() ? nullptr : s.camera.c_str()); break;
     case PROP_EXPOSURE_CONTROL_ID: g_value_set_uint(value, s.actuator.exposure_control_id); break;
@@ -434,6 +453,14 @@ static void gst_noise_aware_ae_class_init(GstNoiseAwareAeClass* klass) {
       gobject_class, PROP_METRIC,
       g_param_spec_enum("metric", "Metric", "Score maximised and reported as `score`",
                         metric_get_type(), static_cast<gint>(d.metric.kind), kMutable));
+  g_object_class_install_property(
+      gobject_class, PROP_NOISE_METHOD,
+      g_param_spec_enum("noise-method", "Noise method",
+                        "Estimator of the noise field (sigma_noise): masked (the paper, eq. "
+                        "6-8) or pca (patch PCA, not in the paper); both fall back to "
+                        "whole-image Immerkaer on frames they cannot estimate",
+                        noise_method_get_type(), static_cast<gint>(d.metric.noise_method),
+                        kMutable));
   g_object_class_install_property(
       gobject_class, PROP_CONTROLLER,
       g_param_spec_enum("controller", "Controller", "Exposure control algorithm",

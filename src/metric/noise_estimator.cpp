@@ -55,6 +55,27 @@ NoiseEstimate NoiseEstimator::whole_image(const ImageView& plane) {
   return e;
 }
 
+NoiseEstimate NoiseEstimator::pca(const ImageView& plane) {
+  PcaNoiseParams pp;
+  pp.tau_low = params_.tau_low;
+  pp.tau_high = params_.tau_high;
+  const PcaNoiseResult r = estimate_noise_pca(plane, pp, pca_scratch_);
+  if (!r.valid || !std::isfinite(r.sigma)) {
+    // Same contract as the masked method: whole-image Immerkaer, flagged.
+    NoiseEstimate e = whole_image(plane);
+    e.fallback = true;
+    e.passes += 1;
+    return e;
+  }
+  NoiseEstimate e;
+  e.valid = true;
+  e.sigma = r.sigma;
+  e.samples = r.patches;
+  e.threshold_m2 = 0;
+  e.passes = 1;
+  return e;
+}
+
 NoiseEstimate NoiseEstimator::finish_masked(const ImageView& plane, std::uint32_t threshold_m2,
                                             const detail::NoiseSums& s, int passes) {
   const double min_samples = std::max(static_cast<double>(plane.pixel_count()) * params_.min_sample_fraction,
@@ -139,6 +160,7 @@ NoiseEstimate NoiseEstimator::estimate(const ImageView& in, NoiseMethod method) 
   // Strided planes (one channel of packed RGB) are gathered once, not per pass.
   const ImageView plane = in.packed() ? in : pack_copy(in, packed_);
   if (method == NoiseMethod::WholeImage) return whole_image(plane);
+  if (method == NoiseMethod::Pca) return pca(plane);
   const int iw = plane.width - 2;
   const int ih = plane.height - 2;
   const int step = key_sample_row_step(iw, ih);

@@ -1,12 +1,14 @@
 // Noise level estimators on one 8-bit plane (paper Sec. III-C, eq. 6-8):
 // Immerkaer's Laplacian-difference kernel restricted to unsaturated homogeneous
-// pixels, or plain whole-image Immerkaer (the paper's baseline in Table III).
+// pixels, or plain whole-image Immerkaer (the paper's baseline in Table III),
+// or the patch-PCA estimator of pca_noise_estimator.hpp (not in the paper).
 #pragma once
 
 #include <cstdint>
 #include <vector>
 
 #include "image/image_view.hpp"
+#include "metric/pca_noise_estimator.hpp"
 #include "metric/plane_scan.hpp"
 
 namespace nae {
@@ -14,6 +16,9 @@ namespace nae {
 enum class NoiseMethod {
   Masked,      // H*U masked Immerkaer (the paper), whole-image fallback if N_S too small
   WholeImage,  // Immerkaer over the whole interior
+  // Patch PCA (Chen et al. 2015 + weak-texture refinement, estimate_noise_pca);
+  // whole-image fallback when it is not valid (plane under 7x7, < 200 usable patches).
+  Pca,
 };
 
 struct NoiseParams {
@@ -28,11 +33,12 @@ struct NoiseParams {
 
 struct NoiseEstimate {
   double sigma = 0.0;             // 8-bit code values
-  std::uint64_t samples = 0;      // N_S
-  bool fallback = false;          // masked method fell back to whole-image Immerkaer
-  std::uint32_t threshold_m2 = 0; // percentile threshold on gx^2+gy^2 (masked method)
+  std::uint64_t samples = 0;      // N_S (PCA: patches in the final covariance)
+  bool fallback = false;          // masked or PCA method fell back to whole-image Immerkaer
+  std::uint32_t threshold_m2 = 0; // percentile threshold on gx^2+gy^2 (masked method; PCA: 0)
   bool valid = false;             // false when the plane is smaller than 3x3
   int passes = 0;                 // noise passes (scan_noise) run, 2 after a bracket miss
+                                  // (PCA: 1, 2 with the whole-image fallback)
 };
 
 // Rows of the sampled key histogram that brackets the percentile: one in 8 for
@@ -55,6 +61,7 @@ class NoiseEstimator {
   void set_params(const NoiseParams& params) { params_ = params; }
   const NoiseParams& params() const { return params_; }
 
+  // Pca uses PcaNoiseParams defaults with tau_low/tau_high from NoiseParams.
   NoiseEstimate estimate(const ImageView& plane, NoiseMethod method = NoiseMethod::Masked);
 
   // Masked estimate when the caller already has the plane's Sobel key
@@ -81,6 +88,7 @@ class NoiseEstimator {
 
  private:
   NoiseEstimate whole_image(const ImageView& plane);
+  NoiseEstimate pca(const ImageView& plane);
   NoiseEstimate exact_masked(const ImageView& plane);
   NoiseEstimate finish_masked(const ImageView& plane, std::uint32_t threshold_m2,
                               const detail::NoiseSums& sums, int passes);
@@ -90,6 +98,7 @@ class NoiseEstimator {
   std::vector<std::uint32_t> key_hist_;     // exact (kKeyCount bins), built only when needed
   std::vector<std::uint32_t> sample_hist_;  // detail::kSampleBins
   std::vector<std::uint8_t> packed_;
+  PcaNoiseScratch pca_scratch_;  // kept so video frames do not reallocate
 };
 
 }  // namespace nae

@@ -53,6 +53,21 @@ std::optional<MetricKind> metric_kind_from_string(const std::string& name) {
   return std::nullopt;
 }
 
+const char* to_string(NoiseMethod method) {
+  switch (method) {
+    case NoiseMethod::Masked: return "masked";
+    case NoiseMethod::WholeImage: return "whole-image";
+    case NoiseMethod::Pca: return "pca";
+  }
+  return "masked";
+}
+
+std::optional<NoiseMethod> noise_method_from_string(const std::string& name) {
+  if (name == "masked") return NoiseMethod::Masked;
+  if (name == "pca") return NoiseMethod::Pca;
+  return std::nullopt;
+}
+
 std::string MetricParams::validate() const {
   std::ostringstream err;
   auto finite = [](double v) { return std::isfinite(v); };
@@ -75,6 +90,8 @@ std::string MetricParams::validate() const {
   if (min_noise_samples < 0) err << "min_noise_samples must be >= 0; ";
   if (!finite(robust_noise_z) || robust_noise_z < 0.0 || robust_noise_z > 100.0)
     err << "robust_noise_z must be in [0,100]; ";
+  if (noise_method != NoiseMethod::Masked && noise_method != NoiseMethod::Pca)
+    err << "noise_method must be masked or pca; ";
   const std::string baseline_err = baseline.validate();
   if (!baseline_err.empty()) err << "baseline: " << baseline_err << "; ";
   std::string s = err.str();
@@ -365,10 +382,13 @@ MetricResult QualityMetric::evaluate(const ImageView& in) {
     return out;
   }
   const bool noise = luma.width >= 3 && luma.height >= 3;
-  scan_luma(luma, noise, out);
+  // Only the masked estimator needs the Sobel key sample and bracket of pass 1.
+  const bool masked = params_.noise_method == NoiseMethod::Masked;
+  scan_luma(luma, noise && masked, out);
   if (noise) {
-    const NoiseEstimate e = use_bracket_ ? noise_.estimate_with_bracket(luma, bracket_)
-                                         : noise_.estimate_with_key_histogram(luma, key_hist_.data());
+    const NoiseEstimate e = !masked ? noise_.estimate(luma, params_.noise_method)
+                            : use_bracket_ ? noise_.estimate_with_bracket(luma, bracket_)
+                                           : noise_.estimate_with_key_histogram(luma, key_hist_.data());
     out.noise = e.sigma;
     out.noise_samples = e.samples;
     out.noise_fallback = e.fallback;
@@ -399,7 +419,7 @@ MetricResult QualityMetric::evaluate_rgb(const ImageView& r_in, const ImageView&
   if (luma.width >= 3 && luma.height >= 3) {
     double sigma = 0.0;
     for (const ImageView* ch : {&r, &g, &b}) {
-      const NoiseEstimate e = noise_.estimate(*ch, NoiseMethod::Masked);
+      const NoiseEstimate e = noise_.estimate(*ch, params_.noise_method);
       sigma += e.sigma;
       out.noise_samples += e.samples;
       out.noise_fallback = out.noise_fallback || e.fallback;

@@ -44,6 +44,11 @@ const std::vector<MetricKind>& all_metric_kinds();
 // The baseline a kind dispatches to; nullopt for the noise-aware kinds.
 std::optional<BaselineKind> baseline_kind_of(MetricKind kind);
 
+// Noise estimator names: "masked", "pca" ("whole-image" for NoiseMethod::WholeImage,
+// which the metric does not accept).  from_string knows the metric's two only.
+const char* to_string(NoiseMethod method);
+std::optional<NoiseMethod> noise_method_from_string(const std::string& name);
+
 // Defaults are the paper's (Sec. IV).
 struct MetricParams {
   MetricKind kind = MetricKind::NoiseAware;
@@ -71,6 +76,10 @@ struct MetricParams {
   // measured: behind a power-law response with a residual black the masked estimate
   // reads 0.75x the true rms and the noise has a heavy upper tail (docs/algorithm.md).
   double robust_noise_z = 5.256521769756932;
+  // Estimator of sigma_noise: Masked (the paper, eq. 6-8) or Pca (patch PCA,
+  // not in the paper: docs/algorithm.md, "Alternative noise estimator").
+  // WholeImage is not accepted here.
+  NoiseMethod noise_method = NoiseMethod::Masked;
   // Parameters of the baseline kinds (Mean, Shim2014, Zhang2017, Kim2018).
   BaselineParams baseline;
 
@@ -86,8 +95,8 @@ struct MetricResult {
   double mean = 0.0;      // mean intensity of the analysed plane(s), 0..255
   double low_clip_fraction = 0.0;   // fraction of pixels below tau_low
   double high_clip_fraction = 0.0;  // fraction of pixels above tau_high
-  std::uint64_t noise_samples = 0;  // N_S, pixels used by the noise estimate
-  bool noise_fallback = false;      // too few masked pixels: whole-image Immerkaer used
+  std::uint64_t noise_samples = 0;  // N_S, pixels used by the noise estimate (Pca: patches)
+  bool noise_fallback = false;      // too few masked pixels (Pca: not valid): whole-image Immerkaer used
   // False when the frame carries no usable information (smaller than 3x3, flat,
   // no gradient above gamma, ...).  Every field is still finite.
   bool valid = false;

@@ -30,6 +30,7 @@ struct Options {
   double start_gain_db = 0.0;
   ControlLimits limits;
   std::string metric = "noise-aware";
+  std::string noise_method = "masked";
   std::string controller = "noise-aware";
   unsigned frames = 300;
   int width = 320;
@@ -77,6 +78,7 @@ void usage(std::FILE* out) {
       "  --exposure-min US --exposure-max US --gain-min DB --gain-max DB   search box\n"
       "  --metric NAME           noise-aware | gradient | entropy | gradient-entropy |\n"
       "                          noise-aware-robust | mean | shim2014 | zhang2017 | kim2018\n"
+      "  --noise-method NAME     masked (the paper) | pca (patch PCA)\n"
       "  --controller NAME       noise-aware | mean | gradient-ascent (NM / mean AE / zhang2017-style)\n"
       "  --settle N --average N  frames discarded / averaged per evaluation (0 / 1)\n"
       "  --polish N --confirms N --max-evaluations N   Nelder-Mead options (1 / 3 / 30)\n"
@@ -143,6 +145,7 @@ bool parse(int argc, char** argv, Options* o) {
     else if (a == "--gain-min") dbl(&o->limits.gain_min_db);
     else if (a == "--gain-max") dbl(&o->limits.gain_max_db);
     else if (a == "--metric") o->metric = v;
+    else if (a == "--noise-method") o->noise_method = v;
     else if (a == "--controller") o->controller = v;
     else if (a == "--frames") uns(&o->frames);
     else if (a == "--stop-after") uns(&o->stop_after);
@@ -237,8 +240,14 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "nae-sim: unknown metric '%s'\n", o.metric.c_str());
     return 2;
   }
+  const auto noise_method = noise_method_from_string(o.noise_method);
+  if (!noise_method) {
+    std::fprintf(stderr, "nae-sim: unknown noise method '%s' (masked or pca)\n", o.noise_method.c_str());
+    return 2;
+  }
   MetricParams mp;
   mp.kind = *kind;
+  mp.noise_method = *noise_method;
   QualityMetric metric(mp);
 
   if (o.bench_scenes > 0 || !o.bench_files.empty()) {
@@ -253,6 +262,7 @@ int main(int argc, char** argv) {
     b.limits = o.limits;
     b.frame_interval_us = o.frame_interval_us;
     b.metric = *kind;
+    b.noise_method = *noise_method;
     b.controller = o.controller;
     b.seed = o.seed;
     b.quiet = o.quiet;

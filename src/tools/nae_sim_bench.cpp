@@ -36,6 +36,7 @@ int run_bench(const BenchOptions& o) {
   using namespace nae::sim;
   MetricParams mp;
   mp.kind = o.metric;
+  mp.noise_method = o.noise_method;
   QualityMetric metric(mp);
   const ControlLimits limits = sanitize_limits(o.limits, o.frame_interval_us);
 

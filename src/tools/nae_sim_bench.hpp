@@ -22,6 +22,7 @@ struct BenchOptions {
   ControlLimits limits;
   double frame_interval_us = 33333.0;
   MetricKind metric = MetricKind::NoiseAware;
+  NoiseMethod noise_method = NoiseMethod::Masked;
   std::string controller = "noise-aware";
   std::uint64_t seed = 1;
   bool quiet = false;             // summary only

@@ -17,6 +17,7 @@ if gst_check_dep.found()
     'test_element_actuators.cpp',
     'test_element_docs.cpp',
     'test_element_baselines.cpp',
+    'test_element_noise_method.cpp',
     cpp_args: ['-DNAE_ELEMENT_DOC="' + (meson.project_source_root() / 'docs' / 'element.md') + '"'],
     dependencies: [gst_plugin_deps, gst_check_dep, gtest_dep, thread_dep, nae_core_dep])
   test('element', element_test_exe, protocol: 'gtest', suite: 'gst',

@@ -25,3 +25,8 @@ test('nae_eval', metric_tool_python, args: [files('eval_test.py'), nae_eval_exe]
 pca_noise_test_exe = executable('test_pca_noise_estimator', 'test_pca_noise_estimator.cpp',
   dependencies: [nae_core_dep, gtest_dep])
 test('pca_noise_estimator', pca_noise_test_exe, protocol: 'gtest', suite: 'metric', timeout: 120)
+
+# NoiseMethod::Pca through NoiseEstimator and QualityMetric (issue 3 stretch goal).
+noise_method_test_exe = executable('test_noise_method', 'test_noise_method.cpp',
+  dependencies: [nae_core_dep, gtest_dep])
+test('noise_method', noise_method_test_exe, protocol: 'gtest', suite: 'metric', timeout: 120)

@@ -63,6 +63,30 @@ def check_score(tool, data):
     if rc == 0 or "no-such-metric" not in err:
         fail("unknown metric must be rejected")
 
+    # --noise-method pca: finite noise from the PCA estimator, the other terms as masked.
+    for img in (gray, colour):
+        rc, out, err = run([tool, "--json", img])
+        masked = json.loads(out)
+        rc2, out2, err2 = run([tool, "--json", "--noise-method", "pca", img])
+        if rc != 0 or rc2 != 0:
+            fail("--noise-method pca: rc=%d/%d %s %s" % (rc, rc2, err, err2))
+        pca = json.loads(out2)
+        if masked.get("noise_method") != "masked" or pca.get("noise_method") != "pca":
+            fail("noise_method field: %s / %s" % (masked, pca))
+        if not math.isfinite(pca["noise"]) or pca["noise"] <= 0 or pca["noise"] == masked["noise"]:
+            fail("pca noise should be finite, > 0 and its own estimate: %s vs %s" % (pca, masked))
+        if pca["gradient"] != masked["gradient"] or pca["entropy"] != masked["entropy"]:
+            fail("--noise-method must change the noise term only: %s vs %s" % (pca, masked))
+        want = 0.4 * pca["gradient"] + 0.6 * pca["entropy"] - 0.4 * pca["noise"]
+        if abs(pca["score"] - want) > 1e-6 * max(1.0, abs(want)):
+            fail("pca score is not eq. 9 of its terms: %s" % pca)
+    rc, out, err = run([tool, "--noise-method", "no-such-method", gray])
+    if rc != 2 or "unknown noise method 'no-such-method'" not in err or out:
+        fail("unknown noise method must be rejected: rc=%d %r %r" % (rc, out, err))
+    rc, _, err = run([tool, gray, "--noise-method"])
+    if rc != 2 or "needs a value" not in err:
+        fail("--noise-method without a value must be rejected: rc=%d %r" % (rc, err))
+
 
 def check_noise_eval(tool, data):
     imgs = [os.path.join(data, n) for n in ("camera.png", "coins.png", "coffee.png")]
