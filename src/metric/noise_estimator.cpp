@@ -126,6 +126,10 @@ bool NoiseEstimator::bracket_percentile(const std::uint32_t* sample, std::uint64
   if (bin_hi >= detail::kSampleOverflowBin) return false;
   const std::uint32_t bin_lo =
       r_lo >= 1.0 ? bin_at_rank(sample, detail::kSampleBins, static_cast<std::uint64_t>(r_lo)) : 0;
+  // The pass may also sum |I * M| (AVX-512), so that no noise pass is needed.
+  bracket.want_sums = true;
+  bracket.tau_low = params_.tau_low;
+  bracket.tau_high = params_.tau_high;
   bracket.reset(detail::sample_bin_first_key(bin_lo), detail::sample_bin_last_key(bin_hi));
   return true;
 }
@@ -138,9 +142,15 @@ NoiseEstimate NoiseEstimator::estimate_with_bracket(const ImageView& plane,
   const std::uint64_t rank = percentile_rank(params_.percentile, interior);
   std::uint64_t cum = bracket.below + bracket.at_lo;
   std::uint32_t thr = bracket.lo;
+  const bool sums = bracket.has_sums;
+  detail::NoiseSums s = bracket.at_or_below;
   bool found = bracket.below < rank && cum >= rank;
   for (std::size_t i = 0; !found && bracket.below < rank && i < bracket.bins.size(); ++i) {
     cum += bracket.bins[i];
+    if (sums) {
+      s.count += bracket.bin_unsat[i];
+      s.sum_abs += bracket.bin_sums[i];
+    }
     if (cum >= rank) {
       thr = bracket.lo + 1 + static_cast<std::uint32_t>(i);
       found = true;
@@ -151,7 +161,8 @@ NoiseEstimate NoiseEstimator::estimate_with_bracket(const ImageView& plane,
     e.passes += 1;
     return e;
   }
-  const detail::NoiseSums s = detail::scan_noise(plane, thr, params_.tau_low, params_.tau_high, scratch_);
+  if (sums) return finish_masked(plane, thr, s, 0);  // summed in the gradient pass
+  s = detail::scan_noise(plane, thr, params_.tau_low, params_.tau_high, scratch_);
   return finish_masked(plane, thr, s, 1);
 }
 

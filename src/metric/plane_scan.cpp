@@ -18,11 +18,12 @@
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #define NAE_HAVE_AVX2_KERNELS 1
 // GCC 12's AVX-512 intrinsics pass _mm512_undefined_epi32() as a don't-care
-// operand, which -Wmaybe-uninitialized reports inside the header when inlined
-// (GCC PR 105593); the warning is silenced for the header's lines only.
+// operand, which -W(maybe-)uninitialized reports inside the header when inlined
+// (GCC PR 105593); the warnings are silenced for the header's lines only.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #endif
 #include <immintrin.h>
 #if defined(__GNUC__) && !defined(__clang__)
@@ -511,6 +512,87 @@ void count_bracket_row(const std::uint16_t* __restrict keys, int n, KeyBracket& 
   for (std::size_t j = 0; j < m; ++j) ++kb.bins[sel[j] - lo - 1];
 }
 
+#if defined(NAE_HAVE_AVX512_KERNELS)
+// Sobel keys of a whole row, the KeyBracket counts, and the masked Immerkaer
+// sums for keys <= lo and per key in (lo, hi], in one sweep: the noise pass
+// fused into pass 1.  The last partial block uses masked loads (no read past
+// the row), so the kernel covers the row.
+NAE_AVX512 void sobel_bracket_row_avx512(const std::uint8_t* a, const std::uint8_t* b,
+                                         const std::uint8_t* c, int iw, std::uint16_t* keys,
+                                         KeyBracket& kb) {
+  const __m512i off = _mm512_set1_epi32(static_cast<int>(kKeyExact));
+  const __m512i lo_v = _mm512_set1_epi16(static_cast<short>(kb.lo));
+  const __m512i hi_v = _mm512_set1_epi16(static_cast<short>(kb.hi));
+  const __m512i tl = _mm512_set1_epi16(static_cast<short>(kb.tau_low));
+  const __m512i th = _mm512_set1_epi16(static_cast<short>(kb.tau_high));
+  const __m512i flag = _mm512_set1_epi16(static_cast<short>(0x8000));
+  const __m512i ones = _mm512_set1_epi16(1);
+  kb.row.resize(static_cast<std::size_t>(iw) + 32);
+  kb.row_vals.resize(static_cast<std::size_t>(iw) + 32);
+  std::uint16_t* out_k = kb.row.data();
+  std::uint16_t* out_v = kb.row_vals.data();
+  std::size_t m = 0;
+  std::uint64_t below = 0, at_lo = 0, cnt = 0;
+  __m512i acc_sum = _mm512_setzero_si512();  // int32 lanes, <= 2 * 4080 per step
+  int steps = 0;
+  for (int i = 0; i < iw; i += 32) {
+    const int n = std::min(32, iw - i);
+    const __mmask32 valid = n == 32 ? ~__mmask32{0} : static_cast<__mmask32>((1u << n) - 1u);
+    auto taps = [valid](const std::uint8_t* p) {
+      return Taps512{_mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p)),
+                     _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p + 1)),
+                     _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p + 2))};
+    };
+    const Taps512 ta = taps(a + i), tb = taps(b + i), tc = taps(c + i);
+    __m512i gx, gy;
+    sobel512(ta, tb, tc, gx, gy);
+    const __m512i plo = _mm512_unpacklo_epi16(gx, gy), phi = _mm512_unpackhi_epi16(gx, gy);
+    const __m512i m2lo = _mm512_madd_epi16(plo, plo), m2hi = _mm512_madd_epi16(phi, phi);
+    const __m512i klo = _mm512_min_epi32(
+        m2lo, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2lo, off), kKeyShift), off));
+    const __m512i khi = _mm512_min_epi32(
+        m2hi, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2hi, off), kKeyShift), off));
+    const __m512i k = _mm512_packus_epi32(klo, khi);
+    _mm512_mask_storeu_epi16(keys + i, valid, k);
+    const __m512i va = _mm512_sub_epi16(_mm512_add_epi16(ta.l, ta.r), _mm512_add_epi16(ta.m, ta.m));
+    const __m512i vb = _mm512_sub_epi16(_mm512_add_epi16(tb.l, tb.r), _mm512_add_epi16(tb.m, tb.m));
+    const __m512i vc = _mm512_sub_epi16(_mm512_add_epi16(tc.l, tc.r), _mm512_add_epi16(tc.m, tc.m));
+    const __m512i ar =
+        _mm512_abs_epi16(_mm512_sub_epi16(_mm512_add_epi16(va, vc), _mm512_add_epi16(vb, vb)));
+    const __mmask32 unsat = _mm512_cmpge_epu16_mask(tb.m, tl) & _mm512_cmple_epu16_mask(tb.m, th);
+    const __mmask32 lt_lo = valid & _mm512_cmplt_epu16_mask(k, lo_v);
+    const __mmask32 le_lo = valid & _mm512_cmple_epu16_mask(k, lo_v);
+    const __mmask32 in = valid & ~le_lo & _mm512_cmple_epu16_mask(k, hi_v);
+    below += static_cast<std::uint64_t>(__builtin_popcount(lt_lo));
+    at_lo += static_cast<std::uint64_t>(__builtin_popcount(le_lo & ~lt_lo));
+    const __mmask32 take = le_lo & unsat;
+    acc_sum = _mm512_add_epi32(acc_sum, _mm512_madd_epi16(_mm512_maskz_mov_epi16(take, ar), ones));
+    cnt += static_cast<std::uint64_t>(__builtin_popcount(take));
+    const __m512i vals = _mm512_mask_mov_epi16(flag, unsat, ar);
+    _mm512_storeu_si512(out_k + m, _mm512_maskz_compress_epi16(in, k));
+    _mm512_storeu_si512(out_v + m, _mm512_maskz_compress_epi16(in, vals));
+    m += static_cast<std::size_t>(__builtin_popcount(in));
+    if (++steps == 4096) {
+      kb.at_or_below.sum_abs += static_cast<std::uint32_t>(_mm512_reduce_add_epi32(acc_sum));
+      acc_sum = _mm512_setzero_si512();
+      steps = 0;
+    }
+  }
+  kb.at_or_below.sum_abs += static_cast<std::uint32_t>(_mm512_reduce_add_epi32(acc_sum));
+  kb.at_or_below.count += cnt;
+  kb.below += below;
+  kb.at_lo += at_lo;
+  for (std::size_t j = 0; j < m; ++j) {
+    const std::size_t idx = out_k[j] - kb.lo - 1;
+    ++kb.bins[idx];
+    if (out_v[j] < 0x8000u) {
+      ++kb.bin_unsat[idx];
+      kb.bin_sums[idx] += out_v[j];
+    }
+  }
+}
+#endif
+
 }  // namespace
 
 void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratch, int simd) {
@@ -539,6 +621,9 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
     scratch.picked.resize(static_cast<std::size_t>(iw) + 32);
     std::uint16_t* picked = scratch.picked.data();
     const bool every_row = map || h4 || spec.key_hist || bracket;
+    // The noise sums ride along with the bracket when the AVX-512 kernel runs.
+    const bool fused = bracket && bracket->want_sums && simd >= 3;
+    if (bracket) bracket->has_sums = fused;
     std::uint32_t* sample4 = nullptr;
     if (spec.key_sample) {
       scratch.sample4.assign(4 * kSampleBins, 0u);
@@ -558,9 +643,16 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
         if (y == h - 2) histogram_row(r2, w, h4);
       }
       if (!map && !spec.key_hist && !bracket && !sample) continue;
-      sobel_keys(r0, r1, r2, iw, keys, simd);
+#if defined(NAE_HAVE_AVX512_KERNELS)
+      if (fused) {
+        sobel_bracket_row_avx512(r0, r1, r2, iw, keys, *bracket);
+      } else
+#endif
+      {
+        sobel_keys(r0, r1, r2, iw, keys, simd);
+        if (bracket) count_bracket_row(keys, iw, *bracket, simd);
+      }
       if (sample) sample_row(keys, iw, picked, sample4);
-      if (bracket) count_bracket_row(keys, iw, *bracket, simd);
       if (spec.key_hist) key_histogram_row(keys, iw, spec.key_hist);
       if (map) {
         while (iy >= spec.row_bounds[cell_row + 1]) ++cell_row;
@@ -791,6 +883,10 @@ void KeyBracket::reset(std::uint32_t lo_key, std::uint32_t hi_key) {
   below = 0;
   at_lo = 0;
   bins.assign(hi - lo, 0u);
+  has_sums = false;
+  at_or_below = NoiseSums{};
+  bin_unsat.assign(want_sums ? hi - lo : 0, 0u);
+  bin_sums.assign(want_sums ? hi - lo : 0, 0u);
 }
 
 int active_simd_level() { return best_simd_level(); }

@@ -59,6 +59,11 @@ constexpr std::uint32_t sample_bin_last_key(std::uint32_t bin) {
   return last < kNoise16MaxThreshold ? last : kNoise16MaxThreshold;
 }
 
+struct NoiseSums {
+  std::uint64_t sum_abs = 0;  // sum of |I * M| over selected interior pixels
+  std::uint64_t count = 0;
+};
+
 // Keys counted around a percentile in one gradient pass, so that the exact
 // percentile needs no full key histogram (64,769 bins, L2-resident): keys below
 // lo and equal to lo are counted with vector compares, keys in (lo, hi] per value.
@@ -70,6 +75,17 @@ struct KeyBracket {
   std::uint64_t at_lo = 0;     // interior keys == lo
   std::vector<std::uint32_t> bins;  // bins[k - lo - 1]: keys k in (lo, hi]
   std::vector<std::uint16_t> row;   // scratch: one row's keys in (lo, hi]
+  std::vector<std::uint16_t> row_vals;  // scratch: their |I * M|, 0x8000 when saturated
+  // The masked Immerkaer sums fused into the same pass (AVX-512 level only; the
+  // pass sets has_sums): with them the threshold's noise sums need no second
+  // pass.  Unsaturated = tau_low <= centre <= tau_high.
+  bool want_sums = false;
+  int tau_low = 0;
+  int tau_high = 255;
+  bool has_sums = false;
+  NoiseSums at_or_below;                  // unsaturated pixels with key <= lo
+  std::vector<std::uint32_t> bin_unsat;   // unsaturated pixels per key in (lo, hi]
+  std::vector<std::uint64_t> bin_sums;    // their sum of |I * M|
   // Clears the counts for a new pass (clamps hi and lo into range).
   void reset(std::uint32_t lo_key, std::uint32_t hi_key);
 };
@@ -122,10 +138,6 @@ constexpr int sampled_rows(int interior_rows, int step) {
   return interior_rows <= 0 ? 0 : (interior_rows + step - 1) / step;
 }
 
-struct NoiseSums {
-  std::uint64_t sum_abs = 0;  // sum of |I * M| over selected interior pixels
-  std::uint64_t count = 0;
-};
 
 // Immerkaer response over interior pixels whose Sobel m2 <= m2_max and whose
 // centre value lies in [tau_low, tau_high].  Whole-image Immerkaer is

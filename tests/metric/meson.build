@@ -4,6 +4,12 @@ metric_test_exe = executable('test_metric',
   'test_kernels.cpp', 'test_percentile_bracket.cpp',
   dependencies: [nae_core_dep, gtest_dep])
 test('metric', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300)
+# The same suite with the kernels capped at AVX2 and at SSE2: the levels this
+# machine's CPU would otherwise never run end to end (NAE_SIMD_LEVEL, plane_scan.cpp).
+test('metric_avx2', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300,
+  env: ['NAE_SIMD_LEVEL=2'])
+test('metric_sse2', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300,
+  env: ['NAE_SIMD_LEVEL=1'])
 
 # nae-score / nae-noise-eval on committed photos (tests/data) and bad files.
 metric_tool_python = find_program('python3')

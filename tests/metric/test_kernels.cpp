@@ -70,10 +70,30 @@ TEST(Kernels, SimdAndScalarAgree) {
           lo = lo > 1000 ? lo - 1000 : 0;
         }
         detail::KeyBracket kb;
+        kb.want_sums = true;  // the AVX-512 level also sums |I * M| (the fused noise pass)
+        kb.tau_low = 15;
+        kb.tau_high = 235;
         kb.reset(lo, hi);
         detail::GradientScan bspec;
         bspec.bracket = &kb;
         detail::scan_gradient(p.view(), bspec, scratch, level);
+        if (kb.has_sums) {
+          // Cumulative sums up to key t are scan_noise's sums for threshold t.
+          detail::NoiseSums s = kb.at_or_below;
+          const detail::NoiseSums at_lo = detail::scan_noise(p.view(), kb.lo, 15, 235, scratch, 0);
+          EXPECT_EQ(s.sum_abs, at_lo.sum_abs) << w << " level " << level;
+          EXPECT_EQ(s.count, at_lo.count) << w << " level " << level;
+          for (std::uint32_t k = kb.lo + 1; k <= kb.hi; ++k) {
+            s.sum_abs += kb.bin_sums[k - kb.lo - 1];
+            s.count += kb.bin_unsat[k - kb.lo - 1];
+            if ((k - kb.lo) % 97 != 0 && k != kb.hi) continue;  // spot checks
+            const detail::NoiseSums ref = detail::scan_noise(p.view(), k, 15, 235, scratch, 0);
+            ASSERT_EQ(s.sum_abs, ref.sum_abs) << w << " key " << k << " level " << level;
+            ASSERT_EQ(s.count, ref.count) << w << " key " << k << " level " << level;
+          }
+        } else {
+          EXPECT_LT(std::min(level, detail::active_simd_level()), 3) << "AVX-512 sums when the CPU has it";
+        }
         // The bracket's counts are those of the full histogram.
         std::uint64_t below = 0;
         for (std::uint32_t k = 0; k < kb.lo; ++k) below += kh[k];

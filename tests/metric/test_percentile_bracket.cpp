@@ -76,7 +76,7 @@ TEST(PercentileBracket, EqualsFullHistogramOnPhotoLikeAndNoiseFrames) {
       NoiseEstimator ne;
       const NoiseEstimate e = ne.estimate(p.view());
       expect_same(e, exact_estimate(p.view()), "structured");
-      bracket_hits += e.passes == 1 ? 1 : 0;
+      bracket_hits += e.passes <= 1 ? 1 : 0;  // 0: summed in the gradient pass
     }
   for (double sigma : {0.5, 2.0, 10.0, 40.0, 90.0}) {
     const Plane p = test::flat_plus_noise(400, 300, 128.0, sigma, 7u);
