@@ -126,7 +126,7 @@ bool NoiseEstimator::bracket_percentile(const std::uint32_t* sample, std::uint64
   if (bin_hi >= detail::kSampleOverflowBin) return false;
   const std::uint32_t bin_lo =
       r_lo >= 1.0 ? bin_at_rank(sample, detail::kSampleBins, static_cast<std::uint64_t>(r_lo)) : 0;
-  // The pass may also sum |I * M| (AVX-512), so that no noise pass is needed.
+  // The pass may also sum |I * M| (AVX2/AVX-512), so that no noise pass is needed.
   bracket.want_sums = true;
   bracket.tau_low = params_.tau_low;
   bracket.tau_high = params_.tau_high;

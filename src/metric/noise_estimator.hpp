@@ -38,7 +38,7 @@ struct NoiseEstimate {
   std::uint32_t threshold_m2 = 0; // percentile threshold on gx^2+gy^2 (masked method; PCA: 0)
   bool valid = false;             // false when the plane is smaller than 3x3
   // Noise passes run after the gradient pass: 0 when the sums came with it
-  // (AVX-512), 1 normally, 2 after a bracket miss; +1 for a whole-image fallback.
+  // (AVX2/AVX-512), 1 otherwise, 2 after a bracket miss; +1 for a whole-image fallback.
   int passes = 0;
                                   // (PCA: 1, 2 with the whole-image fallback)
 };

@@ -198,6 +198,12 @@ NAE_AVX512 inline Taps512 load_taps512(const std::uint8_t* p) {
           _mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 1))),
           _mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 2)))};
 }
+// Masked-off bytes are not read (no fault past the end of the row) and load as 0.
+NAE_AVX512 inline Taps512 load_taps512_masked(const std::uint8_t* p, __mmask32 valid) {
+  return {_mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p)),
+          _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p + 1)),
+          _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p + 2))};
+}
 NAE_AVX512 inline void sobel512(const Taps512& a, const Taps512& b, const Taps512& c, __m512i& gx,
                                 __m512i& gy) {
   const __m512i right = _mm512_add_epi16(_mm512_add_epi16(a.r, c.r), _mm512_add_epi16(b.r, b.r));
@@ -512,6 +518,132 @@ void count_bracket_row(const std::uint16_t* __restrict keys, int n, KeyBracket& 
   for (std::size_t j = 0; j < m; ++j) ++kb.bins[sel[j] - lo - 1];
 }
 
+// The fused row of sobel_bracket_row_avx512 for the columns [i0, iw) that a
+// narrower kernel leaves, in scalar code (AVX2 has no masked byte loads).
+void sobel_bracket_tail(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c,
+                        int i0, int iw, std::uint16_t* keys, KeyBracket& kb) {
+  for (int i = i0; i < iw; ++i) {
+    const int gx = (a[i + 2] + 2 * b[i + 2] + c[i + 2]) - (a[i] + 2 * b[i] + c[i]);
+    const int gy = (c[i] + 2 * c[i + 1] + c[i + 2]) - (a[i] + 2 * a[i + 1] + a[i + 2]);
+    const std::uint32_t k = key_of(static_cast<std::uint32_t>(gx * gx + gy * gy));
+    keys[i] = static_cast<std::uint16_t>(k);
+    const int r = (a[i] - 2 * a[i + 1] + a[i + 2]) - 2 * (b[i] - 2 * b[i + 1] + b[i + 2]) +
+                  (c[i] - 2 * c[i + 1] + c[i + 2]);
+    const std::uint32_t ar = static_cast<std::uint32_t>(r < 0 ? -r : r);
+    const bool unsat = b[i + 1] >= kb.tau_low && b[i + 1] <= kb.tau_high;
+    if (k > kb.hi) continue;
+    if (k <= kb.lo) {
+      kb.below += k < kb.lo ? 1u : 0u;
+      kb.at_lo += k == kb.lo ? 1u : 0u;
+      if (unsat) {
+        kb.at_or_below.sum_abs += ar;
+        ++kb.at_or_below.count;
+      }
+      continue;
+    }
+    const std::size_t idx = k - kb.lo - 1;
+    ++kb.bins[idx];
+    if (unsat) {
+      ++kb.bin_unsat[idx];
+      kb.bin_sums[idx] += ar;
+    }
+  }
+}
+
+// Bins the (key, |I*M| or 0x8000) pairs a fused row kernel selected.
+void bin_selected(const std::uint16_t* out_k, const std::uint16_t* out_v, std::size_t m,
+                  KeyBracket& kb) {
+  for (std::size_t j = 0; j < m; ++j) {
+    const std::size_t idx = out_k[j] - kb.lo - 1;
+    ++kb.bins[idx];
+    if (out_v[j] < 0x8000u) {
+      ++kb.bin_unsat[idx];
+      kb.bin_sums[idx] += out_v[j];
+    }
+  }
+}
+
+#if defined(NAE_HAVE_AVX2_KERNELS)
+// sobel_bracket_row_avx512 in 16 columns per step; the pshufb table left-packs
+// the selected keys and values.  Returns the first column not processed.
+NAE_AVX2 __attribute__((target("popcnt"))) int sobel_bracket_row_avx2(
+    const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c, int iw,
+    std::uint16_t* keys, KeyBracket& kb) {
+  const __m256i off = _mm256_set1_epi32(static_cast<int>(kKeyExact));
+  const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(kb.lo));
+  const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(kb.hi));
+  const __m256i tlo = _mm256_set1_epi16(static_cast<short>(kb.tau_low - 1));
+  const __m256i thi = _mm256_set1_epi16(static_cast<short>(kb.tau_high + 1));
+  const __m256i flag = _mm256_set1_epi16(static_cast<short>(0x8000));
+  const __m256i ones = _mm256_set1_epi16(1);
+  const __m256i zero = _mm256_setzero_si256();
+  kb.row.resize(static_cast<std::size_t>(iw) + 32);
+  kb.row_vals.resize(static_cast<std::size_t>(iw) + 32);
+  std::uint16_t* out_k = kb.row.data();
+  std::uint16_t* out_v = kb.row_vals.data();
+  std::size_t m = 0;
+  int i = 0;
+  while (i + 16 <= iw) {
+    // int32 lanes gain at most 2 (counts) or 2 * 4080 (sums) per step.
+    __m256i acc_lt = zero, acc_le = zero, acc_sum = zero, acc_cnt = zero;
+    for (int steps = 0; steps < 4096 && i + 16 <= iw; ++steps, i += 16) {
+      const Taps256 ta = load_taps256(a + i), tb = load_taps256(b + i), tc = load_taps256(c + i);
+      __m256i gx, gy;
+      sobel256(ta, tb, tc, gx, gy);
+      const __m256i plo = _mm256_unpacklo_epi16(gx, gy), phi = _mm256_unpackhi_epi16(gx, gy);
+      const __m256i m2lo = _mm256_madd_epi16(plo, plo), m2hi = _mm256_madd_epi16(phi, phi);
+      const __m256i klo = _mm256_min_epi32(
+          m2lo, _mm256_add_epi32(_mm256_srai_epi32(_mm256_sub_epi32(m2lo, off), kKeyShift), off));
+      const __m256i khi = _mm256_min_epi32(
+          m2hi, _mm256_add_epi32(_mm256_srai_epi32(_mm256_sub_epi32(m2hi, off), kKeyShift), off));
+      const __m256i k = _mm256_packus_epi32(klo, khi);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(keys + i), k);
+      const __m256i va = _mm256_sub_epi16(_mm256_add_epi16(ta.l, ta.r), _mm256_add_epi16(ta.m, ta.m));
+      const __m256i vb = _mm256_sub_epi16(_mm256_add_epi16(tb.l, tb.r), _mm256_add_epi16(tb.m, tb.m));
+      const __m256i vc = _mm256_sub_epi16(_mm256_add_epi16(tc.l, tc.r), _mm256_add_epi16(tc.m, tc.m));
+      const __m256i ar =
+          _mm256_abs_epi16(_mm256_sub_epi16(_mm256_add_epi16(va, vc), _mm256_add_epi16(vb, vb)));
+      const __m256i unsat =
+          _mm256_and_si256(_mm256_cmpgt_epi16(tb.m, tlo), _mm256_cmpgt_epi16(thi, tb.m));
+      // Unsigned compares by saturating subtraction.
+      const __m256i ge_lo = _mm256_cmpeq_epi16(_mm256_subs_epu16(lo_v, k), zero);
+      const __m256i le_lo = _mm256_cmpeq_epi16(_mm256_subs_epu16(k, lo_v), zero);
+      const __m256i le_hi = _mm256_cmpeq_epi16(_mm256_subs_epu16(k, hi_v), zero);
+      const __m256i take = _mm256_and_si256(le_lo, unsat);
+      acc_lt = _mm256_add_epi32(acc_lt, _mm256_madd_epi16(_mm256_andnot_si256(ge_lo, ones), ones));
+      acc_le = _mm256_sub_epi32(acc_le, _mm256_madd_epi16(le_lo, ones));
+      acc_sum = _mm256_add_epi32(acc_sum, _mm256_madd_epi16(_mm256_and_si256(ar, take), ones));
+      acc_cnt = _mm256_sub_epi32(acc_cnt, _mm256_madd_epi16(take, ones));
+      const __m256i in = _mm256_andnot_si256(le_lo, le_hi);
+      const unsigned bits = static_cast<unsigned>(_mm256_movemask_epi8(_mm256_packs_epi16(in, zero)));
+      const unsigned m0 = bits & 0xFFu, m1 = (bits >> 16) & 0xFFu;
+      const __m128i c0 = _mm_load_si128(reinterpret_cast<const __m128i*>(kPackTable.ctl[m0]));
+      const __m128i c1 = _mm_load_si128(reinterpret_cast<const __m128i*>(kPackTable.ctl[m1]));
+      const __m256i vals = _mm256_or_si256(_mm256_and_si256(ar, unsat), _mm256_andnot_si256(unsat, flag));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out_k + m), _mm_shuffle_epi8(_mm256_castsi256_si128(k), c0));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out_v + m), _mm_shuffle_epi8(_mm256_castsi256_si128(vals), c0));
+      m += static_cast<std::size_t>(__builtin_popcount(m0));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out_k + m), _mm_shuffle_epi8(_mm256_extracti128_si256(k, 1), c1));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out_v + m), _mm_shuffle_epi8(_mm256_extracti128_si256(vals, 1), c1));
+      m += static_cast<std::size_t>(__builtin_popcount(m1));
+    }
+    alignas(32) std::uint32_t lt8[8], le8[8], s8[8], c8[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(lt8), acc_lt);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(le8), acc_le);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(s8), acc_sum);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(c8), acc_cnt);
+    for (int j = 0; j < 8; ++j) {
+      kb.below += lt8[j];
+      kb.at_lo += le8[j] - lt8[j];
+      kb.at_or_below.sum_abs += s8[j];
+      kb.at_or_below.count += c8[j];
+    }
+  }
+  bin_selected(out_k, out_v, m, kb);
+  return i;
+}
+#endif
+
 #if defined(NAE_HAVE_AVX512_KERNELS)
 // Sobel keys of a whole row, the KeyBracket counts, and the masked Immerkaer
 // sums for keys <= lo and per key in (lo, hi], in one sweep: the noise pass
@@ -538,12 +670,8 @@ NAE_AVX512 void sobel_bracket_row_avx512(const std::uint8_t* a, const std::uint8
   for (int i = 0; i < iw; i += 32) {
     const int n = std::min(32, iw - i);
     const __mmask32 valid = n == 32 ? ~__mmask32{0} : static_cast<__mmask32>((1u << n) - 1u);
-    auto taps = [valid](const std::uint8_t* p) {
-      return Taps512{_mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p)),
-                     _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p + 1)),
-                     _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p + 2))};
-    };
-    const Taps512 ta = taps(a + i), tb = taps(b + i), tc = taps(c + i);
+    const Taps512 ta = load_taps512_masked(a + i, valid), tb = load_taps512_masked(b + i, valid),
+                  tc = load_taps512_masked(c + i, valid);
     __m512i gx, gy;
     sobel512(ta, tb, tc, gx, gy);
     const __m512i plo = _mm512_unpacklo_epi16(gx, gy), phi = _mm512_unpackhi_epi16(gx, gy);
@@ -582,14 +710,7 @@ NAE_AVX512 void sobel_bracket_row_avx512(const std::uint8_t* a, const std::uint8
   kb.at_or_below.count += cnt;
   kb.below += below;
   kb.at_lo += at_lo;
-  for (std::size_t j = 0; j < m; ++j) {
-    const std::size_t idx = out_k[j] - kb.lo - 1;
-    ++kb.bins[idx];
-    if (out_v[j] < 0x8000u) {
-      ++kb.bin_unsat[idx];
-      kb.bin_sums[idx] += out_v[j];
-    }
-  }
+  bin_selected(out_k, out_v, m, kb);
 }
 #endif
 
@@ -621,8 +742,8 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
     scratch.picked.resize(static_cast<std::size_t>(iw) + 32);
     std::uint16_t* picked = scratch.picked.data();
     const bool every_row = map || h4 || spec.key_hist || bracket;
-    // The noise sums ride along with the bracket when the AVX-512 kernel runs.
-    const bool fused = bracket && bracket->want_sums && simd >= 3;
+    // The noise sums ride along with the bracket when an AVX2/AVX-512 row kernel runs.
+    const bool fused = bracket && bracket->want_sums && simd >= 2;
     if (bracket) bracket->has_sums = fused;
     std::uint32_t* sample4 = nullptr;
     if (spec.key_sample) {
@@ -643,9 +764,19 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
         if (y == h - 2) histogram_row(r2, w, h4);
       }
       if (!map && !spec.key_hist && !bracket && !sample) continue;
-#if defined(NAE_HAVE_AVX512_KERNELS)
+#if defined(NAE_HAVE_AVX2_KERNELS)
       if (fused) {
-        sobel_bracket_row_avx512(r0, r1, r2, iw, keys, *bracket);
+        int done = 0;
+#if defined(NAE_HAVE_AVX512_KERNELS)
+        if (simd >= 3) {
+          sobel_bracket_row_avx512(r0, r1, r2, iw, keys, *bracket);
+          done = iw;
+        }
+#endif
+        if (done < iw) {
+          done = sobel_bracket_row_avx2(r0, r1, r2, iw, keys, *bracket);
+          sobel_bracket_tail(r0, r1, r2, done, iw, keys, *bracket);
+        }
       } else
 #endif
       {

@@ -76,9 +76,9 @@ struct KeyBracket {
   std::vector<std::uint32_t> bins;  // bins[k - lo - 1]: keys k in (lo, hi]
   std::vector<std::uint16_t> row;   // scratch: one row's keys in (lo, hi]
   std::vector<std::uint16_t> row_vals;  // scratch: their |I * M|, 0x8000 when saturated
-  // The masked Immerkaer sums fused into the same pass (AVX-512 level only; the
-  // pass sets has_sums): with them the threshold's noise sums need no second
-  // pass.  Unsaturated = tau_low <= centre <= tau_high.
+  // The masked Immerkaer sums fused into the same pass (AVX2 and AVX-512 levels;
+  // the pass sets has_sums): with them the threshold's noise sums need no
+  // second pass.  Unsaturated = tau_low <= centre <= tau_high.
   bool want_sums = false;
   int tau_low = 0;
   int tau_high = 255;

@@ -70,7 +70,7 @@ TEST(Kernels, SimdAndScalarAgree) {
           lo = lo > 1000 ? lo - 1000 : 0;
         }
         detail::KeyBracket kb;
-        kb.want_sums = true;  // the AVX-512 level also sums |I * M| (the fused noise pass)
+        kb.want_sums = true;  // AVX2 and AVX-512 also sum |I * M| (the fused noise pass)
         kb.tau_low = 15;
         kb.tau_high = 235;
         kb.reset(lo, hi);
@@ -92,7 +92,7 @@ TEST(Kernels, SimdAndScalarAgree) {
             ASSERT_EQ(s.count, ref.count) << w << " key " << k << " level " << level;
           }
         } else {
-          EXPECT_LT(std::min(level, detail::active_simd_level()), 3) << "AVX-512 sums when the CPU has it";
+          EXPECT_LT(std::min(level, detail::active_simd_level()), 2) << "AVX2/AVX-512 sum when the CPU has them";
         }
         // The bracket's counts are those of the full histogram.
         std::uint64_t below = 0;
