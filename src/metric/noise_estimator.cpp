@@ -134,6 +134,21 @@ bool NoiseEstimator::bracket_percentile(const std::uint32_t* sample, std::uint64
   return true;
 }
 
+bool NoiseEstimator::sample_bracket(const ImageView& plane, detail::KeyBracket& bracket) {
+  if (!plane.valid() || plane.width < 3 || plane.height < 3) return false;
+  const int iw = plane.width - 2;
+  const int ih = plane.height - 2;
+  const int step = key_sample_row_step(iw, ih);
+  sample_hist_.assign(detail::kSampleBins, 0u);
+  detail::GradientScan spec;
+  spec.key_sample = sample_hist_.data();
+  spec.key_sample_row_step = step;
+  detail::scan_gradient(plane, spec, scratch_);
+  const std::uint64_t total =
+      static_cast<std::uint64_t>(iw) * static_cast<std::uint64_t>(detail::sampled_rows(ih, step));
+  return bracket_percentile(sample_hist_.data(), total, bracket);
+}
+
 NoiseEstimate NoiseEstimator::estimate_with_bracket(const ImageView& plane,
                                                     const detail::KeyBracket& bracket) {
   if (!plane.valid() || plane.width < 3 || plane.height < 3) return {};
@@ -172,17 +187,7 @@ NoiseEstimate NoiseEstimator::estimate(const ImageView& in, NoiseMethod method) 
   const ImageView plane = in.packed() ? in : pack_copy(in, packed_);
   if (method == NoiseMethod::WholeImage) return whole_image(plane);
   if (method == NoiseMethod::Pca) return pca(plane);
-  const int iw = plane.width - 2;
-  const int ih = plane.height - 2;
-  const int step = key_sample_row_step(iw, ih);
-  sample_hist_.assign(detail::kSampleBins, 0u);
-  detail::GradientScan sample_spec;
-  sample_spec.key_sample = sample_hist_.data();
-  sample_spec.key_sample_row_step = step;
-  detail::scan_gradient(plane, sample_spec, scratch_);
-  const std::uint64_t total =
-      static_cast<std::uint64_t>(iw) * static_cast<std::uint64_t>(detail::sampled_rows(ih, step));
-  if (!bracket_percentile(sample_hist_.data(), total, bracket_)) return exact_masked(plane);
+  if (!sample_bracket(plane, bracket_)) return exact_masked(plane);
   detail::GradientScan spec;
   spec.bracket = &bracket_;
   detail::scan_gradient(plane, spec, scratch_);

@@ -70,14 +70,13 @@ class NoiseEstimator {
   // histogram (detail::kKeyCount bins over the interior), as QualityMetric does.
   NoiseEstimate estimate_with_key_histogram(const ImageView& plane, const std::uint32_t* key_hist);
 
-  // The percentile without a full key histogram: a sampled histogram
-  // (detail::GradientScan::key_sample, detail::kSampleBins bins holding `total`
-  // keys) sets a bracket around it, a gradient pass counts the keys in and
-  // below the bracket, and estimate_with_bracket() reads the exact percentile off
-  // those counts.  bracket_percentile() returns false when the percentile may
-  // lie above detail::kNoise16MaxThreshold: use a full histogram then.
-  bool bracket_percentile(const std::uint32_t* sample, std::uint64_t total,
-                          detail::KeyBracket& bracket) const;
+  // The percentile without a full key histogram: sample_bracket() runs the
+  // sampled-row pass (detail::GradientScan::key_sample) and sets `bracket`
+  // around the percentile, a gradient pass with that bracket counts the keys in
+  // and below it, and estimate_with_bracket() reads the exact percentile off
+  // those counts.  Returns false when the percentile may lie above
+  // detail::kNoise16MaxThreshold: use a full histogram then.
+  bool sample_bracket(const ImageView& plane, detail::KeyBracket& bracket);
   // Same result as estimate_with_key_histogram.  If the percentile fell outside
   // the bracket (rows unlike the sampled ones), the full histogram is built and
   // the estimate takes one more pass (NoiseEstimate::passes).
@@ -92,6 +91,8 @@ class NoiseEstimator {
   NoiseEstimate whole_image(const ImageView& plane);
   NoiseEstimate pca(const ImageView& plane);
   NoiseEstimate exact_masked(const ImageView& plane);
+  bool bracket_percentile(const std::uint32_t* sample, std::uint64_t total,
+                          detail::KeyBracket& bracket) const;
   NoiseEstimate finish_masked(const ImageView& plane, std::uint32_t threshold_m2,
                               const detail::NoiseSums& sums, int passes);
   NoiseParams params_;

@@ -168,22 +168,35 @@ NAE_AVX2 inline void sobel256(const Taps256& a, const Taps256& b, const Taps256&
   gy = _mm256_sub_epi16(bottom, top);
 }
 
+// key_of(gx^2 + gy^2) for 16 pixels, in pixel order: unpack and pack work
+// within 128-bit lanes, so the order survives the round trip.
+NAE_AVX2 inline __m256i keys256(__m256i gx, __m256i gy) {
+  const __m256i off = _mm256_set1_epi32(static_cast<int>(kKeyExact));
+  const __m256i plo = _mm256_unpacklo_epi16(gx, gy), phi = _mm256_unpackhi_epi16(gx, gy);
+  const __m256i m2lo = _mm256_madd_epi16(plo, plo), m2hi = _mm256_madd_epi16(phi, phi);
+  const __m256i klo = _mm256_min_epi32(
+      m2lo, _mm256_add_epi32(_mm256_srai_epi32(_mm256_sub_epi32(m2lo, off), kKeyShift), off));
+  const __m256i khi = _mm256_min_epi32(
+      m2hi, _mm256_add_epi32(_mm256_srai_epi32(_mm256_sub_epi32(m2hi, off), kKeyShift), off));
+  return _mm256_packus_epi32(klo, khi);
+}
+// |I * M| (Immerkaer's response) for 16 pixels.
+NAE_AVX2 inline __m256i immerkaer256(const Taps256& a, const Taps256& b, const Taps256& c) {
+  const __m256i va = _mm256_sub_epi16(_mm256_add_epi16(a.l, a.r), _mm256_add_epi16(a.m, a.m));
+  const __m256i vb = _mm256_sub_epi16(_mm256_add_epi16(b.l, b.r), _mm256_add_epi16(b.m, b.m));
+  const __m256i vc = _mm256_sub_epi16(_mm256_add_epi16(c.l, c.r), _mm256_add_epi16(c.m, c.m));
+  return _mm256_abs_epi16(_mm256_sub_epi16(_mm256_add_epi16(va, vc), _mm256_add_epi16(vb, vb)));
+}
+
 // Returns the first column not processed.
 NAE_AVX2 int sobel_keys_avx2(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c,
                              int iw, std::uint16_t* keys) {
-  const __m256i off = _mm256_set1_epi32(static_cast<int>(kKeyExact));
   int i = 0;
   for (; i + 16 <= iw; i += 16) {
     __m256i gx, gy;
     sobel256(load_taps256(a + i), load_taps256(b + i), load_taps256(c + i), gx, gy);
     // unpack/pack work within 128-bit lanes, so the pixel order survives the round trip.
-    const __m256i plo = _mm256_unpacklo_epi16(gx, gy), phi = _mm256_unpackhi_epi16(gx, gy);
-    const __m256i m2lo = _mm256_madd_epi16(plo, plo), m2hi = _mm256_madd_epi16(phi, phi);
-    const __m256i klo = _mm256_min_epi32(
-        m2lo, _mm256_add_epi32(_mm256_srai_epi32(_mm256_sub_epi32(m2lo, off), kKeyShift), off));
-    const __m256i khi = _mm256_min_epi32(
-        m2hi, _mm256_add_epi32(_mm256_srai_epi32(_mm256_sub_epi32(m2hi, off), kKeyShift), off));
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(keys + i), _mm256_packus_epi32(klo, khi));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(keys + i), keys256(gx, gy));
   }
   return i;
 }
@@ -214,21 +227,32 @@ NAE_AVX512 inline void sobel512(const Taps512& a, const Taps512& b, const Taps51
   gy = _mm512_sub_epi16(bottom, top);
 }
 
+// keys256 and immerkaer256 for 32 pixels.
+NAE_AVX512 inline __m512i keys512(__m512i gx, __m512i gy) {
+  const __m512i off = _mm512_set1_epi32(static_cast<int>(kKeyExact));
+  const __m512i plo = _mm512_unpacklo_epi16(gx, gy), phi = _mm512_unpackhi_epi16(gx, gy);
+  const __m512i m2lo = _mm512_madd_epi16(plo, plo), m2hi = _mm512_madd_epi16(phi, phi);
+  const __m512i klo = _mm512_min_epi32(
+      m2lo, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2lo, off), kKeyShift), off));
+  const __m512i khi = _mm512_min_epi32(
+      m2hi, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2hi, off), kKeyShift), off));
+  return _mm512_packus_epi32(klo, khi);
+}
+NAE_AVX512 inline __m512i immerkaer512(const Taps512& a, const Taps512& b, const Taps512& c) {
+  const __m512i va = _mm512_sub_epi16(_mm512_add_epi16(a.l, a.r), _mm512_add_epi16(a.m, a.m));
+  const __m512i vb = _mm512_sub_epi16(_mm512_add_epi16(b.l, b.r), _mm512_add_epi16(b.m, b.m));
+  const __m512i vc = _mm512_sub_epi16(_mm512_add_epi16(c.l, c.r), _mm512_add_epi16(c.m, c.m));
+  return _mm512_abs_epi16(_mm512_sub_epi16(_mm512_add_epi16(va, vc), _mm512_add_epi16(vb, vb)));
+}
+
 NAE_AVX512 int sobel_keys_avx512(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c,
                                  int iw, std::uint16_t* keys) {
-  const __m512i off = _mm512_set1_epi32(static_cast<int>(kKeyExact));
   int i = 0;
   for (; i + 32 <= iw; i += 32) {
     __m512i gx, gy;
     sobel512(load_taps512(a + i), load_taps512(b + i), load_taps512(c + i), gx, gy);
     // As in AVX2: unpack and pack stay within 128-bit lanes, so the order survives.
-    const __m512i plo = _mm512_unpacklo_epi16(gx, gy), phi = _mm512_unpackhi_epi16(gx, gy);
-    const __m512i m2lo = _mm512_madd_epi16(plo, plo), m2hi = _mm512_madd_epi16(phi, phi);
-    const __m512i klo = _mm512_min_epi32(
-        m2lo, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2lo, off), kKeyShift), off));
-    const __m512i khi = _mm512_min_epi32(
-        m2hi, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2hi, off), kKeyShift), off));
-    _mm512_storeu_si512(keys + i, _mm512_packus_epi32(klo, khi));
+    _mm512_storeu_si512(keys + i, keys512(gx, gy));
   }
   return i;
 }
@@ -314,6 +338,12 @@ struct PackTable {
 };
 const PackTable kPackTable;
 
+// Stores the uint16 lanes of v selected by mask8, left-packed, at out (16 bytes written).
+NAE_AVX2 inline void pack_store(std::uint16_t* out, __m128i v, unsigned mask8) {
+  const __m128i ctl = _mm_load_si128(reinterpret_cast<const __m128i*>(kPackTable.ctl[mask8]));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_shuffle_epi8(v, ctl));
+}
+
 // Appends the keys k with lo < k <= hi of keys[0, n) to out (room for n + 8)
 // in order, without branches on the data.  Returns the number of keys read
 // (a multiple of 16).
@@ -334,11 +364,9 @@ NAE_AVX2 __attribute__((target("popcnt"))) int select_keys_avx2(
     const unsigned bits = static_cast<unsigned>(_mm256_movemask_epi8(_mm256_packs_epi16(sel, zero)));
     const unsigned m0 = bits & 0xFFu, m1 = (bits >> 16) & 0xFFu;
     const __m128i k0 = _mm256_castsi256_si128(k), k1 = _mm256_extracti128_si256(k, 1);
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + m),
-                     _mm_shuffle_epi8(k0, _mm_load_si128(reinterpret_cast<const __m128i*>(kPackTable.ctl[m0]))));
+    pack_store(out + m, k0, m0);
     m += static_cast<std::size_t>(__builtin_popcount(m0));
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + m),
-                     _mm_shuffle_epi8(k1, _mm_load_si128(reinterpret_cast<const __m128i*>(kPackTable.ctl[m1]))));
+    pack_store(out + m, k1, m1);
     m += static_cast<std::size_t>(__builtin_popcount(m1));
   }
   return i;
@@ -569,7 +597,6 @@ void bin_selected(const std::uint16_t* out_k, const std::uint16_t* out_v, std::s
 NAE_AVX2 __attribute__((target("popcnt"))) int sobel_bracket_row_avx2(
     const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c, int iw,
     std::uint16_t* keys, KeyBracket& kb) {
-  const __m256i off = _mm256_set1_epi32(static_cast<int>(kKeyExact));
   const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(kb.lo));
   const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(kb.hi));
   const __m256i tlo = _mm256_set1_epi16(static_cast<short>(kb.tau_low - 1));
@@ -590,19 +617,9 @@ NAE_AVX2 __attribute__((target("popcnt"))) int sobel_bracket_row_avx2(
       const Taps256 ta = load_taps256(a + i), tb = load_taps256(b + i), tc = load_taps256(c + i);
       __m256i gx, gy;
       sobel256(ta, tb, tc, gx, gy);
-      const __m256i plo = _mm256_unpacklo_epi16(gx, gy), phi = _mm256_unpackhi_epi16(gx, gy);
-      const __m256i m2lo = _mm256_madd_epi16(plo, plo), m2hi = _mm256_madd_epi16(phi, phi);
-      const __m256i klo = _mm256_min_epi32(
-          m2lo, _mm256_add_epi32(_mm256_srai_epi32(_mm256_sub_epi32(m2lo, off), kKeyShift), off));
-      const __m256i khi = _mm256_min_epi32(
-          m2hi, _mm256_add_epi32(_mm256_srai_epi32(_mm256_sub_epi32(m2hi, off), kKeyShift), off));
-      const __m256i k = _mm256_packus_epi32(klo, khi);
+      const __m256i k = keys256(gx, gy);
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(keys + i), k);
-      const __m256i va = _mm256_sub_epi16(_mm256_add_epi16(ta.l, ta.r), _mm256_add_epi16(ta.m, ta.m));
-      const __m256i vb = _mm256_sub_epi16(_mm256_add_epi16(tb.l, tb.r), _mm256_add_epi16(tb.m, tb.m));
-      const __m256i vc = _mm256_sub_epi16(_mm256_add_epi16(tc.l, tc.r), _mm256_add_epi16(tc.m, tc.m));
-      const __m256i ar =
-          _mm256_abs_epi16(_mm256_sub_epi16(_mm256_add_epi16(va, vc), _mm256_add_epi16(vb, vb)));
+      const __m256i ar = immerkaer256(ta, tb, tc);
       const __m256i unsat =
           _mm256_and_si256(_mm256_cmpgt_epi16(tb.m, tlo), _mm256_cmpgt_epi16(thi, tb.m));
       // Unsigned compares by saturating subtraction.
@@ -617,14 +634,13 @@ NAE_AVX2 __attribute__((target("popcnt"))) int sobel_bracket_row_avx2(
       const __m256i in = _mm256_andnot_si256(le_lo, le_hi);
       const unsigned bits = static_cast<unsigned>(_mm256_movemask_epi8(_mm256_packs_epi16(in, zero)));
       const unsigned m0 = bits & 0xFFu, m1 = (bits >> 16) & 0xFFu;
-      const __m128i c0 = _mm_load_si128(reinterpret_cast<const __m128i*>(kPackTable.ctl[m0]));
-      const __m128i c1 = _mm_load_si128(reinterpret_cast<const __m128i*>(kPackTable.ctl[m1]));
-      const __m256i vals = _mm256_or_si256(_mm256_and_si256(ar, unsat), _mm256_andnot_si256(unsat, flag));
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(out_k + m), _mm_shuffle_epi8(_mm256_castsi256_si128(k), c0));
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(out_v + m), _mm_shuffle_epi8(_mm256_castsi256_si128(vals), c0));
+      const __m256i vals =
+          _mm256_or_si256(_mm256_and_si256(ar, unsat), _mm256_andnot_si256(unsat, flag));
+      pack_store(out_k + m, _mm256_castsi256_si128(k), m0);
+      pack_store(out_v + m, _mm256_castsi256_si128(vals), m0);
       m += static_cast<std::size_t>(__builtin_popcount(m0));
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(out_k + m), _mm_shuffle_epi8(_mm256_extracti128_si256(k, 1), c1));
-      _mm_storeu_si128(reinterpret_cast<__m128i*>(out_v + m), _mm_shuffle_epi8(_mm256_extracti128_si256(vals, 1), c1));
+      pack_store(out_k + m, _mm256_extracti128_si256(k, 1), m1);
+      pack_store(out_v + m, _mm256_extracti128_si256(vals, 1), m1);
       m += static_cast<std::size_t>(__builtin_popcount(m1));
     }
     alignas(32) std::uint32_t lt8[8], le8[8], s8[8], c8[8];
@@ -652,7 +668,6 @@ NAE_AVX2 __attribute__((target("popcnt"))) int sobel_bracket_row_avx2(
 NAE_AVX512 void sobel_bracket_row_avx512(const std::uint8_t* a, const std::uint8_t* b,
                                          const std::uint8_t* c, int iw, std::uint16_t* keys,
                                          KeyBracket& kb) {
-  const __m512i off = _mm512_set1_epi32(static_cast<int>(kKeyExact));
   const __m512i lo_v = _mm512_set1_epi16(static_cast<short>(kb.lo));
   const __m512i hi_v = _mm512_set1_epi16(static_cast<short>(kb.hi));
   const __m512i tl = _mm512_set1_epi16(static_cast<short>(kb.tau_low));
@@ -674,19 +689,9 @@ NAE_AVX512 void sobel_bracket_row_avx512(const std::uint8_t* a, const std::uint8
                   tc = load_taps512_masked(c + i, valid);
     __m512i gx, gy;
     sobel512(ta, tb, tc, gx, gy);
-    const __m512i plo = _mm512_unpacklo_epi16(gx, gy), phi = _mm512_unpackhi_epi16(gx, gy);
-    const __m512i m2lo = _mm512_madd_epi16(plo, plo), m2hi = _mm512_madd_epi16(phi, phi);
-    const __m512i klo = _mm512_min_epi32(
-        m2lo, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2lo, off), kKeyShift), off));
-    const __m512i khi = _mm512_min_epi32(
-        m2hi, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2hi, off), kKeyShift), off));
-    const __m512i k = _mm512_packus_epi32(klo, khi);
+    const __m512i k = keys512(gx, gy);
     _mm512_mask_storeu_epi16(keys + i, valid, k);
-    const __m512i va = _mm512_sub_epi16(_mm512_add_epi16(ta.l, ta.r), _mm512_add_epi16(ta.m, ta.m));
-    const __m512i vb = _mm512_sub_epi16(_mm512_add_epi16(tb.l, tb.r), _mm512_add_epi16(tb.m, tb.m));
-    const __m512i vc = _mm512_sub_epi16(_mm512_add_epi16(tc.l, tc.r), _mm512_add_epi16(tc.m, tc.m));
-    const __m512i ar =
-        _mm512_abs_epi16(_mm512_sub_epi16(_mm512_add_epi16(va, vc), _mm512_add_epi16(vb, vb)));
+    const __m512i ar = immerkaer512(ta, tb, tc);
     const __mmask32 unsat = _mm512_cmpge_epu16_mask(tb.m, tl) & _mm512_cmple_epu16_mask(tb.m, th);
     const __mmask32 lt_lo = valid & _mm512_cmplt_epu16_mask(k, lo_v);
     const __mmask32 le_lo = valid & _mm512_cmple_epu16_mask(k, lo_v);
@@ -908,11 +913,7 @@ NAE_AVX2 int noise_row_avx2(const std::uint8_t* a, const std::uint8_t* b, const 
       const __m256i unsat =
           _mm256_and_si256(_mm256_cmpgt_epi16(tb.m, lo), _mm256_cmpgt_epi16(hi, tb.m));
       const __m256i take = _mm256_and_si256(homog, unsat);
-      const __m256i va = _mm256_sub_epi16(_mm256_add_epi16(ta.l, ta.r), _mm256_add_epi16(ta.m, ta.m));
-      const __m256i vb = _mm256_sub_epi16(_mm256_add_epi16(tb.l, tb.r), _mm256_add_epi16(tb.m, tb.m));
-      const __m256i vc = _mm256_sub_epi16(_mm256_add_epi16(tc.l, tc.r), _mm256_add_epi16(tc.m, tc.m));
-      const __m256i r = _mm256_sub_epi16(_mm256_add_epi16(va, vc), _mm256_add_epi16(vb, vb));
-      const __m256i ar = _mm256_abs_epi16(r);
+      const __m256i ar = immerkaer256(ta, tb, tc);
       acc_sum = _mm256_add_epi32(acc_sum, _mm256_madd_epi16(_mm256_and_si256(ar, take), ones));
       acc_cnt = _mm256_sub_epi32(acc_cnt, _mm256_madd_epi16(take, ones));
     }
@@ -951,11 +952,8 @@ NAE_AVX512 int noise_row_avx512(const std::uint8_t* a, const std::uint8_t* b, co
       const __m512i m2 = _mm512_add_epi16(_mm512_mullo_epi16(ax, ax), _mm512_mullo_epi16(ay, ay));
       const __mmask32 take = _mm512_cmple_epu16_mask(m2, thr) & _mm512_cmpge_epu16_mask(tb.m, lo) &
                              _mm512_cmple_epu16_mask(tb.m, hi);
-      const __m512i va = _mm512_sub_epi16(_mm512_add_epi16(ta.l, ta.r), _mm512_add_epi16(ta.m, ta.m));
-      const __m512i vb = _mm512_sub_epi16(_mm512_add_epi16(tb.l, tb.r), _mm512_add_epi16(tb.m, tb.m));
-      const __m512i vc = _mm512_sub_epi16(_mm512_add_epi16(tc.l, tc.r), _mm512_add_epi16(tc.m, tc.m));
-      const __m512i r = _mm512_sub_epi16(_mm512_add_epi16(va, vc), _mm512_add_epi16(vb, vb));
-      acc_sum = _mm512_add_epi32(acc_sum, _mm512_madd_epi16(_mm512_maskz_abs_epi16(take, r), ones));
+      const __m512i ar = _mm512_maskz_mov_epi16(take, immerkaer512(ta, tb, tc));
+      acc_sum = _mm512_add_epi32(acc_sum, _mm512_madd_epi16(ar, ones));
       cnt += static_cast<std::uint64_t>(__builtin_popcount(take));
     }
     sum_out += static_cast<std::uint32_t>(_mm512_reduce_add_epi32(acc_sum));

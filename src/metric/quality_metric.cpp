@@ -238,16 +238,7 @@ void QualityMetric::scan_luma(const ImageView& luma, bool want_key_hist, MetricR
   // counts the bracket (or, rarely, builds the full histogram).
   use_bracket_ = false;
   if (want_key_hist) {
-    const int iw = luma.width - 2, ih = luma.height - 2;
-    const int step = key_sample_row_step(iw, ih);
-    sample_hist_.assign(detail::kSampleBins, 0);
-    detail::GradientScan sample_spec;
-    sample_spec.key_sample = sample_hist_.data();
-    sample_spec.key_sample_row_step = step;
-    detail::scan_gradient(luma, sample_spec, scratch_);
-    const std::uint64_t total =
-        static_cast<std::uint64_t>(iw) * static_cast<std::uint64_t>(detail::sampled_rows(ih, step));
-    use_bracket_ = noise_.bracket_percentile(sample_hist_.data(), total, bracket_);
+    use_bracket_ = noise_.sample_bracket(luma, bracket_);
     if (!use_bracket_) key_hist_.assign(detail::kKeyCount, 0);
   }
 

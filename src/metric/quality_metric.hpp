@@ -164,7 +164,6 @@ class QualityMetric {
   bool gradient_informative_ = false;  // last frame: E(G) > 0 (whatever K_g scales it by)
   bool below_noise_ = false;       // last frame: no gradient above gamma_eff, some above gamma
   double paper_gradient_ = 0.0;    // its L_gradient with the paper's gamma
-  std::vector<std::uint32_t> sample_hist_;  // sampled key histogram (detail::kSampleBins)
   detail::KeyBracket bracket_;              // pass-1 counts around the noise percentile
   bool use_bracket_ = false;                // else key_hist_ holds the full histogram
   std::vector<std::uint32_t> key_hist_;     // full key histogram, only when needed
