@@ -32,14 +32,7 @@ TEST(ElementBaselines, PostsTheBaselineScoreOfTheFrame) {
     gst_harness_set_src_caps_str(h, "video/x-raw,format=GRAY8,width=64,height=48,framerate=30/1");
     nae_test::set_props(h->element, "mode=analyze interval=0");
     gst_util_set_object_arg(G_OBJECT(h->element), "metric", nick);
-    gint metric = -1;
-    g_object_get(h->element, "metric", &metric, nullptr);
-    GEnumClass* k = G_ENUM_CLASS(g_type_class_ref(G_PARAM_SPEC_VALUE_TYPE(
-        g_object_class_find_property(G_OBJECT_GET_CLASS(h->element), "metric"))));
-    const GEnumValue* v = g_enum_get_value(k, metric);
-    ASSERT_NE(v, nullptr);
-    EXPECT_STREQ(v->value_nick, nick);
-    g_type_class_unref(k);
+    EXPECT_EQ(nae_test::enum_nick(h->element, "metric"), nick);
 
     GstBuffer* b = nae_test::make_frame(GST_VIDEO_FORMAT_GRAY8, 64, 48, texture);
     GST_BUFFER_PTS(b) = 0;

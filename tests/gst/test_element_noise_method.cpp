@@ -34,17 +34,7 @@ std::vector<std::uint8_t> plane_of(int (*pattern)(int, int)) {
   return px;
 }
 
-std::string noise_method_nick(GstElement* e) {
-  gint value = -1;
-  g_object_get(e, "noise-method", &value, nullptr);
-  GParamSpec* spec = g_object_class_find_property(G_OBJECT_GET_CLASS(e), "noise-method");
-  if (!spec) return "";
-  GEnumClass* k = G_ENUM_CLASS(g_type_class_ref(G_PARAM_SPEC_VALUE_TYPE(spec)));
-  const GEnumValue* v = g_enum_get_value(k, value);
-  std::string nick = v ? v->value_nick : "?";
-  g_type_class_unref(k);
-  return nick;
-}
+std::string noise_method_nick(GstElement* e) { return nae_test::enum_nick(e, "noise-method"); }
 
 // Pushes one frame through noiseawareae (analyze mode) and returns its message fields.
 struct Posted {

@@ -399,6 +399,18 @@ bool has_uint64(const GstStructure* s, const char* field, guint64* value) {
   return true;
 }
 
+std::string enum_nick(GstElement* element, const char* property) {
+  GParamSpec* spec = g_object_class_find_property(G_OBJECT_GET_CLASS(element), property);
+  if (!spec || !G_IS_PARAM_SPEC_ENUM(spec)) return "";
+  gint value = -1;
+  g_object_get(element, property, &value, nullptr);
+  GEnumClass* k = G_ENUM_CLASS(g_type_class_ref(G_PARAM_SPEC_VALUE_TYPE(spec)));
+  const GEnumValue* v = g_enum_get_value(k, value);
+  std::string nick = v ? v->value_nick : "?";
+  g_type_class_unref(k);
+  return nick;
+}
+
 bool has_double(const GstStructure* s, const char* field, double* value) {
   double v = 0.0;
   if (!gst_structure_get_double(s, field, &v)) return false;

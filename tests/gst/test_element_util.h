@@ -61,5 +61,7 @@ void set_props(GstElement* element, const char* props);
 // Field checks.
 bool has_uint64(const GstStructure* s, const char* field, guint64* value = nullptr);
 bool has_double(const GstStructure* s, const char* field, double* value = nullptr);
+// The nick of an enum property's current value ("" without the property, "?" for an unknown value).
+std::string enum_nick(GstElement* element, const char* property);
 
 }  // namespace nae_test
