@@ -1,7 +1,7 @@
 // libcamerasrc actuator.  Properties set while PLAYING go into the next queued
 // request; reading `exposure-time`/`analogue-gain` returns what the camera
 // last reported.  No libcamerasrc attaches per-frame metadata, so frames are
-// attributed with settle-frames (see gstnoiseawareae.cpp).
+// attributed with settle-frames (see NaeEngine in nae-engine.cpp).
 #include "actuator_libcamera.h"
 
 #include <algorithm>

@@ -39,8 +39,8 @@ struct Settings {
   bool post_messages = true;
   std::uint64_t interval_ns = 100 * GST_MSECOND;  // as `level`
   MetricParams metric;
-  // Bumped by every write of a metric parameter: set_params rebuilds a 2M-entry
-  // LUT, which must not run on the streaming thread for unrelated properties.
+  // Bumped by every write of a metric parameter: set_params rebuilds the 64,769-entry
+  // gradient LUT, which must not run on the streaming thread for unrelated properties.
   std::uint64_t metric_serial = 0;
   NelderMeadParams nm;
   MeanBrightnessParams mean;
