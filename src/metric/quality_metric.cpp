@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "image/image_ops.hpp"
+#include "metric/matlab_reference.hpp"
 
 namespace nae {
 
@@ -68,6 +69,16 @@ std::optional<NoiseMethod> noise_method_from_string(const std::string& name) {
   return std::nullopt;
 }
 
+const char* to_string(MetricReference reference) {
+  return reference == MetricReference::Matlab ? "matlab" : "default";
+}
+
+std::optional<MetricReference> metric_reference_from_string(const std::string& name) {
+  if (name == "default") return MetricReference::Default;
+  if (name == "matlab") return MetricReference::Matlab;
+  return std::nullopt;
+}
+
 std::string MetricParams::validate() const {
   std::ostringstream err;
   auto finite = [](double v) { return std::isfinite(v); };
@@ -92,6 +103,15 @@ std::string MetricParams::validate() const {
     err << "robust_noise_z must be in [0,100]; ";
   if (noise_method != NoiseMethod::Masked && noise_method != NoiseMethod::Pca)
     err << "noise_method must be masked or pca; ";
+  if (reference != MetricReference::Default && reference != MetricReference::Matlab)
+    err << "reference must be default or matlab; ";
+  if (reference == MetricReference::Matlab) {
+    const bool noise_aware_kind = kind == MetricKind::NoiseAware || kind == MetricKind::GradientOnly ||
+                                  kind == MetricKind::EntropyOnly || kind == MetricKind::GradientEntropy;
+    if (!noise_aware_kind)
+      err << "reference=matlab takes noise-aware, gradient, entropy or gradient-entropy only; ";
+    if (noise_method != NoiseMethod::Masked) err << "reference=matlab takes noise_method=masked only; ";
+  }
   const std::string baseline_err = baseline.validate();
   if (!baseline_err.empty()) err << "baseline: " << baseline_err << "; ";
   std::string s = err.str();
@@ -372,6 +392,10 @@ MetricResult QualityMetric::evaluate(const ImageView& in) {
     out.score = invalid_score();
     return out;
   }
+  if (params_.reference == MetricReference::Matlab) {
+    const ImageView* planes[1] = {&luma};
+    return evaluate_matlab(luma, planes, 1);
+  }
   const bool noise = luma.width >= 3 && luma.height >= 3;
   // Only the masked estimator needs the Sobel key sample and bracket of pass 1.
   const bool masked = params_.noise_method == NoiseMethod::Masked;
@@ -399,6 +423,11 @@ MetricResult QualityMetric::evaluate_rgb(const ImageView& r_in, const ImageView&
   if (!(r_in.packed() && g_in.packed() && b_in.packed()))
     split_planes(r_in, g_in, b_in, rgb_planes_, planes);
   const ImageView &r = planes[0], &g = planes[1], &b = planes[2];
+  if (params_.reference == MetricReference::Matlab) {
+    const ImageView gray = matlab_reference::rgb2gray(r, g, b, luma_buf_);
+    const ImageView* channels[3] = {&r, &g, &b};
+    if (gray.valid()) return evaluate_matlab(gray, channels, 3);
+  }
   const ImageView luma = luma_bt601(r, g, b, luma_buf_);
   if (!luma.valid()) {
     cell_means_.clear();
@@ -422,6 +451,36 @@ MetricResult QualityMetric::evaluate_rgb(const ImageView& r_in, const ImageView&
   }
   finish_score(out);
   apply_baseline(luma, out);
+  return out;
+}
+
+MetricResult QualityMetric::evaluate_matlab(const ImageView& gray, const ImageView* const* noise_planes,
+                                            int plane_count) {
+  MetricResult out;
+  intensity_hist_.assign(256, 0);
+  for (int y = 0; y < gray.height; ++y)
+    for (int x = 0; x < gray.width; ++x) ++intensity_hist_[gray.at(x, y)];
+  finish_intensity(gray, out);  // MATLAB's entropy(): 256-bin histogram, log2
+
+  const matlab_reference::GradientTerm g = matlab_reference::gradient(gray, params_, cell_means_);
+  used_rows_ = std::min(params_.grid_rows, gray.height);
+  used_cols_ = std::min(params_.grid_cols, gray.width);
+  gradient_informative_ = g.informative;
+  below_noise_ = false;
+  const double cap = params_.gradient_ratio_cap;
+  out.gradient = params_.k_gradient * (g.uniform ? cap : std::min(g.ratio, cap));
+  if (!g.informative) out.gradient = 0.0;
+  out.valid = g.informative && !g.uniform;
+
+  double sigma = 0.0;
+  for (int i = 0; i < plane_count; ++i) {
+    const matlab_reference::NoiseTerm n = matlab_reference::noise(*noise_planes[i], params_);
+    sigma += n.sigma;
+    out.noise_samples += n.samples;
+    out.noise_fallback = out.noise_fallback || n.fallback;
+  }
+  out.noise = plane_count > 0 ? sigma / plane_count : 0.0;
+  finish_score(out);
   return out;
 }
 

@@ -49,6 +49,16 @@ std::optional<BaselineKind> baseline_kind_of(MetricKind kind);
 const char* to_string(NoiseMethod method);
 std::optional<NoiseMethod> noise_method_from_string(const std::string& name);
 
+// Which implementation computes the terms.  Default: this project's rules
+// (interior pixels only, population std of the cells, exact percentile; see
+// docs/algorithm.md).  Matlab: the authors' Metric_Our.m exactly, borders
+// included (src/metric/matlab_reference.hpp); scalar, for reproducing the
+// paper's numbers.  Matlab takes the noise-aware kinds without baselines and
+// the masked estimator only.
+enum class MetricReference { Default, Matlab };
+const char* to_string(MetricReference reference);  // "default", "matlab"
+std::optional<MetricReference> metric_reference_from_string(const std::string& name);
+
 // Defaults are the paper's (Sec. IV).
 struct MetricParams {
   MetricKind kind = MetricKind::NoiseAware;
@@ -80,6 +90,7 @@ struct MetricParams {
   // not in the paper: docs/algorithm.md, "Alternative noise estimator").
   // WholeImage is not accepted here.
   NoiseMethod noise_method = NoiseMethod::Masked;
+  MetricReference reference = MetricReference::Default;
   // Parameters of the baseline kinds (Mean, Shim2014, Zhang2017, Kim2018).
   BaselineParams baseline;
 
@@ -154,6 +165,10 @@ class QualityMetric {
   // NoiseAwareRobust: rescan the gradient with gamma raised to the noise level.
   void apply_noise_gamma(const ImageView& luma, MetricResult& out);
   void build_robust_lut(double gamma);
+  // MetricReference::Matlab: every term from matlab_reference on `gray`, the
+  // noise averaged over `noise_planes` (MATLAB: plain mean of the channels).
+  MetricResult evaluate_matlab(const ImageView& gray, const ImageView* const* noise_planes,
+                               int plane_count);
 
   MetricParams params_;
   std::vector<std::uint16_t> lut_;        // g~ * 65535 per Sobel key

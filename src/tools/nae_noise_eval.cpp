@@ -1,6 +1,6 @@
 // nae-noise-eval: the paper's Table III on real photographs.
-//   nae-noise-eval [--trials N] [--seed S] [--verbose] [--pca-patch K] [--pca-iterations N]
-//                  [--pca-max-patches N] IMAGE...
+//   nae-noise-eval [--trials N] [--seed S] [--verbose] [--reference NAME] [--pca-patch K]
+//                  [--pca-iterations N] [--pca-max-patches N] IMAGE...
 // Each image is converted to gray, i.i.d. Gaussian noise of sigma 1, 5, 10 is
 // added (fixed seed, rounded and clipped to 8 bits) and the noise level is
 // estimated by the masked estimator (paper eq. 6-8), by whole-image
@@ -21,8 +21,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "metric/matlab_reference.hpp"
 #include "metric/noise_estimator.hpp"
 #include "metric/pca_noise_estimator.hpp"
+#include "metric/quality_metric.hpp"
 
 namespace {
 
@@ -36,14 +38,32 @@ const char* const kPcaName = "pca (Chen 2015)";
 constexpr int kRows = 3;  // masked, whole-image, pca
 const double kSigmas[] = {1.0, 5.0, 10.0};
 
+const char* const kMatlabName = "masked (MATLAB reference)";
+
+// The masked row follows the MATLAB reference when asked; the others are unchanged.
+nae::NoiseEstimate masked_or_reference(nae::NoiseEstimator& estimator, const nae::ImageView& view,
+                                       nae::NoiseMethod method, nae::MetricReference reference) {
+  if (method != nae::NoiseMethod::Masked || reference != nae::MetricReference::Matlab)
+    return estimator.estimate(view, method);
+  const nae::matlab_reference::NoiseTerm t = nae::matlab_reference::noise(view, nae::MetricParams{});
+  nae::NoiseEstimate e;
+  e.sigma = t.sigma;
+  e.samples = t.samples;
+  e.fallback = t.fallback;
+  e.valid = view.width >= 3 && view.height >= 3;
+  return e;
+}
+
 struct Stats {
   std::vector<double> est[3];
   std::vector<double> ms;
 };
 
 void usage(FILE* out) {
-  std::fprintf(out, "usage: nae-noise-eval [--trials N] [--seed S] [--verbose] [--pca-patch K]\n"
-                   "                      [--pca-iterations N] [--pca-max-patches N] IMAGE...\n");
+  std::fprintf(out, "usage: nae-noise-eval [--trials N] [--seed S] [--verbose] [--reference NAME]\n"
+                   "                      [--pca-patch K] [--pca-iterations N] [--pca-max-patches N] IMAGE...\n"
+                   "  --reference matlab  the masked row follows the authors' Metric_Our.m exactly\n"
+                   "                      (borders included; default: this project's rules)\n");
 }
 
 }  // namespace
@@ -52,6 +72,7 @@ int main(int argc, char** argv) {
   long trials = 1;
   unsigned long seed = 20190101;
   bool verbose = false;
+  nae::MetricReference reference = nae::MetricReference::Default;
   std::vector<std::string> files;
   nae::PcaNoiseParams pca_params;
   for (int i = 1; i < argc; ++i) {
@@ -61,6 +82,13 @@ int main(int argc, char** argv) {
       return 0;
     } else if (a == "--verbose") {
       verbose = true;
+    } else if (a == "--reference" && i + 1 < argc) {
+      const auto r = nae::metric_reference_from_string(argv[++i]);
+      if (!r) {
+        std::fprintf(stderr, "nae-noise-eval: unknown reference '%s' (default or matlab)\n", argv[i]);
+        return 2;
+      }
+      reference = *r;
     } else if ((a == "--trials" || a == "--seed") && i + 1 < argc) {
       char* end = nullptr;
       const long v = std::strtol(argv[++i], &end, 10);
@@ -129,7 +157,7 @@ int main(int argc, char** argv) {
         const nae::ImageView view(noisy.data(), clean.cols, clean.rows, clean.cols, 1);
         for (int mi = 0; mi < 2; ++mi) {
           const auto t0 = std::chrono::steady_clock::now();
-          const nae::NoiseEstimate e = estimator.estimate(view, kMethods[mi].method);
+          const nae::NoiseEstimate e = masked_or_reference(estimator, view, kMethods[mi].method, reference);
           const auto t1 = std::chrono::steady_clock::now();
           stats[mi].est[si].push_back(e.sigma);
           stats[mi].ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
@@ -160,7 +188,8 @@ int main(int argc, char** argv) {
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   double mse[kRows][3] = {};
   for (int mi = 0; mi < kRows; ++mi) {
-    std::printf("| %s |", mi < 2 ? kMethods[mi].name : kPcaName);
+    std::printf("| %s |", mi == 0 && reference == nae::MetricReference::Matlab ? kMatlabName
+                          : mi < 2 ? kMethods[mi].name : kPcaName);
     for (int si = 0; si < 3; ++si) {
       const std::vector<double>& v = stats[mi].est[si];
       double mean = 0;

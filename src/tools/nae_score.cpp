@@ -1,5 +1,5 @@
 // nae-score: score image files with the noise-aware quality metric.
-//   nae-score [--metric NAME] [--noise-method NAME] [--json] [--repeat N] IMAGE...
+//   nae-score [--metric NAME] [--noise-method NAME] [--reference NAME] [--json] [--repeat N] IMAGE...
 // One line per image (JSON object with --json).  Unreadable files are reported
 // on stderr, the rest are still scored, and the exit status is 1.
 #include <algorithm>
@@ -20,10 +20,13 @@ namespace {
 
 void usage(FILE* out) {
   std::fprintf(out,
-               "usage: nae-score [--metric NAME] [--noise-method NAME] [--json] [--repeat N] IMAGE...\n"
+               "usage: nae-score [--metric NAME] [--noise-method NAME] [--reference NAME] [--json]\n"
+               "                 [--repeat N] IMAGE...\n"
                "  --metric NAME  noise-aware (default), gradient, entropy, gradient-entropy,\n"
                "                 noise-aware-robust, mean, shim2014, zhang2017, kim2018\n"
                "  --noise-method NAME  masked (default, the paper) or pca (patch PCA)\n"
+               "  --reference NAME     default, or matlab: the authors' Metric_Our.m exactly\n"
+               "                       (borders included, std N-1; scalar and slow)\n"
                "  --json         one JSON object per line\n"
                "  --repeat N     score each image N times, report time_ms_median (metric only)\n"
                "Colour images use the RGB path (luma gradient/entropy, per-channel noise).\n");
@@ -68,7 +71,7 @@ int main(int argc, char** argv) {
       return 0;
     } else if (a == "--json") {
       json = true;
-    } else if (a == "--metric" || a == "--noise-method" || a == "--repeat") {
+    } else if (a == "--metric" || a == "--noise-method" || a == "--reference" || a == "--repeat") {
       if (i + 1 >= argc) {
         std::fprintf(stderr, "nae-score: %s needs a value\n", a.c_str());
         return 2;
@@ -90,6 +93,14 @@ int main(int argc, char** argv) {
           return 2;
         }
         params.noise_method = *method;
+      } else if (a == "--reference") {
+        const auto reference = nae::metric_reference_from_string(v);
+        if (!reference) {
+          std::fprintf(stderr, "nae-score: unknown reference '%s' (default or matlab)\n", v.c_str());
+          usage(stderr);
+          return 2;
+        }
+        params.reference = *reference;
       } else {
         char* end = nullptr;
         repeat = std::strtol(v.c_str(), &end, 10);
@@ -108,6 +119,10 @@ int main(int argc, char** argv) {
   }
   if (files.empty()) {
     usage(stderr);
+    return 2;
+  }
+  if (const std::string err = params.validate(); !err.empty()) {
+    std::fprintf(stderr, "nae-score: %s\n", err.c_str());
     return 2;
   }
   cv::setNumThreads(1);
@@ -170,12 +185,12 @@ int main(int argc, char** argv) {
     if (json) {
       std::printf(
           "{\"file\": \"%s\", \"width\": %d, \"height\": %d, \"channels\": %d, \"metric\": \"%s\", "
-          "\"noise_method\": \"%s\", "
+          "\"noise_method\": \"%s\", \"reference\": \"%s\", "
           "\"gradient\": %s, \"entropy\": %s, \"noise\": %s, \"score\": %s, \"mean\": %s, "
           "\"low_clip_fraction\": %s, \"high_clip_fraction\": %s, \"noise_samples\": %llu, "
           "\"noise_fallback\": %s, \"valid\": %s",
           json_escape(file).c_str(), img.cols, img.rows, channels_used, nae::to_string(params.kind),
-          nae::to_string(params.noise_method),
+          nae::to_string(params.noise_method), nae::to_string(params.reference),
           num(res.gradient).c_str(), num(res.entropy).c_str(), num(res.noise).c_str(),
           num(res.score).c_str(), num(res.mean).c_str(), num(res.low_clip_fraction).c_str(),
           num(res.high_clip_fraction).c_str(), static_cast<unsigned long long>(res.noise_samples),

@@ -36,3 +36,15 @@ test('pca_noise_estimator', pca_noise_test_exe, protocol: 'gtest', suite: 'metri
 noise_method_test_exe = executable('test_noise_method', 'test_noise_method.cpp',
   dependencies: [nae_core_dep, gtest_dep])
 test('noise_method', noise_method_test_exe, protocol: 'gtest', suite: 'metric', timeout: 120)
+
+# MetricReference::Matlab against the authors' Metric_Our.m (issue 14).
+matlab_reference_test_exe = executable('test_matlab_reference', 'test_matlab_reference.cpp',
+  cpp_args: ['-DNAE_TEST_DATA_DIR="' + (meson.project_source_root() / 'tests' / 'data') + '"'],
+  dependencies: [nae_core_dep, opencv_dep, gtest_dep])
+test('matlab_reference', matlab_reference_test_exe, protocol: 'gtest', suite: 'metric', timeout: 120)
+
+# docs/algorithm.md's parameter tables and quoted defaults against the code (issue 14).
+algorithm_doc_test_exe = executable('test_algorithm_doc', 'test_algorithm_doc.cpp',
+  cpp_args: ['-DNAE_ALGORITHM_DOC="' + (meson.project_source_root() / 'docs' / 'algorithm.md') + '"'],
+  dependencies: [nae_sim_dep, gtest_dep])
+test('algorithm_doc', algorithm_doc_test_exe, protocol: 'gtest', suite: 'metric', timeout: 60)

@@ -87,6 +87,34 @@ def check_score(tool, data):
     if rc != 2 or "needs a value" not in err:
         fail("--noise-method without a value must be rejected: rc=%d %r" % (rc, err))
 
+    # --reference matlab: the authors' rules (borders in, N-1 std), so gradient and
+    # noise move a little, entropy (all pixels either way) does not; eq. 9 still holds.
+    for img in (gray, colour):
+        rc, out, err = run([tool, "--json", img])
+        default = json.loads(out)
+        rc2, out2, err2 = run([tool, "--json", "--reference", "matlab", img])
+        if rc != 0 or rc2 != 0:
+            fail("--reference matlab: rc=%d/%d %s %s" % (rc, rc2, err, err2))
+        ref = json.loads(out2)
+        if default.get("reference") != "default" or ref.get("reference") != "matlab":
+            fail("reference field: %s / %s" % (default, ref))
+        for term in ("gradient", "noise"):
+            d = abs(ref[term] - default[term]) / default[term]
+            if not 0 < d < 0.05:
+                fail("--reference matlab %s should differ from the default by 0..5 %%: %s vs %s"
+                     % (term, ref, default))
+        if abs(ref["entropy"] - default["entropy"]) > 1e-4:
+            fail("--reference matlab entropy should match: %s vs %s" % (ref, default))
+        want = 0.4 * ref["gradient"] + 0.6 * ref["entropy"] - 0.4 * ref["noise"]
+        if abs(ref["score"] - want) > 1e-6 * max(1.0, abs(want)):
+            fail("matlab score is not eq. 9 of its terms: %s" % ref)
+    rc, out, err = run([tool, "--reference", "octave", gray])
+    if rc != 2 or "unknown reference 'octave'" not in err or out:
+        fail("unknown reference must be rejected: rc=%d %r %r" % (rc, out, err))
+    rc, out, err = run([tool, "--reference", "matlab", "--noise-method", "pca", gray])
+    if rc != 2 or "reference=matlab" not in err or out:
+        fail("matlab reference with pca must be rejected: rc=%d %r %r" % (rc, out, err))
+
 
 def check_noise_eval(tool, data):
     imgs = [os.path.join(data, n) for n in ("camera.png", "coins.png", "coffee.png")]
@@ -104,6 +132,19 @@ def check_noise_eval(tool, data):
     for col in (2, 5, 8):  # MSE columns
         if not rows["masked"][col] < rows["Immerkaer"][col]:
             fail("masked MSE not below whole-image MSE: " + out)
+
+    # --reference matlab names its masked row and keeps it ahead of whole-image Immerkaer.
+    rc, out, err = run([tool, "--reference", "matlab"] + imgs)
+    lines = [l for l in out.splitlines() if l.startswith("| masked (MATLAB reference)")]
+    if rc != 0 or len(lines) != 1:
+        fail("nae-noise-eval --reference matlab: rc=%d %s %s" % (rc, out, err))
+    cells = [float(c) for c in lines[0].strip("|").split("|")[1:]]
+    for col in (2, 5, 8):
+        if not cells[col] < rows["Immerkaer"][col]:
+            fail("MATLAB masked MSE not below whole-image MSE: " + out)
+    rc, _, err = run([tool, "--reference", "octave"] + imgs)
+    if rc != 2 or "unknown reference" not in err:
+        fail("nae-noise-eval: unknown reference must be rejected: rc=%d %r" % (rc, err))
 
 
 def main():
