@@ -7,3 +7,11 @@ if get_option('b_sanitize').contains('address')
            get_option('b_sanitize').contains('undefined') ? 'ub' : 'no-ub'],
     suite: 'sanitizers', timeout: 60)
 endif
+
+# lsan.supp must hold on a machine without llvm-symbolizer or libc6-dbg (issue 14):
+# a GStreamer suite run with both hidden (root only; skipped otherwise).
+if get_option('b_sanitize').contains('address') and is_variable('camsimsrc_test_exe')
+  test('lsan_unsymbolized', find_program('bash'),
+    args: [files('check-unsymbolized.sh'), camsimsrc_test_exe, nae_gst_plugin_dir],
+    depends: nae_gst_plugin, suite: 'sanitizers', timeout: 180)
+endif
