@@ -41,18 +41,25 @@ LibcameraActuator::~LibcameraActuator() { gst_object_unref(source_); }
 
 ActuatorStatus LibcameraActuator::prepare() {
   GObject* object = G_OBJECT(source_);
-  // >= 0.5: per-control modes.  0.4: only ae-enable (which switches both).
-  bool exposure_manual = !has_exposure() || set_off(object, "exposure-time-mode", {"manual"});
-  bool gain_manual = !has_gain() || set_off(object, "analogue-gain-mode", {"manual"});
-  if (!exposure_manual || !gain_manual) {
-    if (set_off(object, "ae-enable", {})) exposure_manual = gain_manual = true;
-  }
   if (!has_exposure() && !has_gain())
     return ActuatorStatus::failure(
         "this libcamerasrc has no exposure controls; libcamera >= 0.4 needed");
+  // >= 0.5 has a mode per control.  0.4 has only ae-enable, and libcamerasrc
+  // 0.4.0 stores boolean properties as 32-bit integers: once set, its next read
+  // aborts the process (fixed in 0.5.0).  So 0.4's AE is left as it is.
+  const bool has_modes = writable_property(object, "exposure-time-mode") != nullptr ||
+                         writable_property(object, "analogue-gain-mode") != nullptr;
+  if (!has_modes)
+    return ActuatorStatus::failure(
+        "libcamerasrc without exposure-time-mode/analogue-gain-mode (libcamera < 0.5): its "
+        "auto-exposure is left as it is (setting ae-enable aborts libcamera 0.4); where the "
+        "camera's AE is on it may reject or override the commanded exposure and gain "
+        "(libcamera >= 0.5 switches it off)");
+  const bool exposure_manual = !has_exposure() || set_off(object, "exposure-time-mode", {"manual"});
+  const bool gain_manual = !has_gain() || set_off(object, "analogue-gain-mode", {"manual"});
   if (!exposure_manual || !gain_manual)
     return ActuatorStatus::failure(
-        "libcamerasrc: could not switch its auto-exposure off (no ae-enable or *-mode property); "
+        "libcamerasrc: could not set exposure-time-mode/analogue-gain-mode to manual; "
         "its AE may override the commanded values");
   return {};
 }

@@ -106,9 +106,13 @@ TEST_F(Actuators, Libcamera04StyleSourceIsDrivenThroughItsProperties) {
   gint exposure = 0;
   g_object_get(cam, "ae-enable", &ae, "exposure-time", &exposure, nullptr);
   gst_object_unref(cam);
-  EXPECT_FALSE(ae) << "libcamera 0.4 has only ae-enable to switch AE off";
+  // libcamerasrc 0.4.0 aborts on the next read once ae-enable was set: never touched.
+  EXPECT_TRUE(ae) << "ae-enable must not be set on libcamera < 0.5";
   EXPECT_NE(exposure, 10000) << "exposure-time never moved";
-  EXPECT_TRUE(c.warnings.empty()) << c.warnings[0];
+  // One warning saying that the AE cannot be switched off, and the stream goes on.
+  ASSERT_EQ(c.warnings.size(), 1u);
+  EXPECT_NE(c.warnings[0].find("libcamera < 0.5"), std::string::npos) << c.warnings[0];
+  EXPECT_NE(c.warnings[0].find("ae-enable"), std::string::npos) << c.warnings[0];
   // The messages report the values set, in us and dB.
   auto m = c.named("noiseawareae");
   ASSERT_FALSE(m.empty());
