@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "control/make_controller.hpp"
+#include "image/image_ops.hpp"
 #include "nae-applied-meta.h"
 
 GST_DEBUG_CATEGORY_STATIC(nae_engine_debug);
@@ -372,6 +373,7 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
   }
 
   const auto t0 = std::chrono::steady_clock::now();
+  if (planes.limited_range) planes.luma = expand_limited_range(planes.luma, range_buf_);
   MetricResult r = planes.rgb ? metric_.evaluate_rgb(planes.r, planes.g, planes.b)
                               : metric_.evaluate(planes.luma);
   const auto t1 = std::chrono::steady_clock::now();

@@ -117,6 +117,7 @@ class Engine {
   double frame_interval_us_ = 0.0;
 
   QualityMetric metric_;
+  std::vector<std::uint8_t> range_buf_;  // limited-range luma stretched to full range
   std::unique_ptr<ExposureController> controller_;
   std::unique_ptr<Actuator> actuator_;
   bool classified_ = false;    // tried to find the source

@@ -117,6 +117,8 @@ bool frame_planes(const GstVideoFrame* frame, const Roi& roi, unsigned downscale
   const int offset = format == GST_VIDEO_FORMAT_GRAY16_LE ? 1 : 0;
   if (!component_fits(frame, GST_VIDEO_COMP_Y, x, y, w, h, offset, why)) return false;
   out->luma = component_view(frame, GST_VIDEO_COMP_Y, x, y, w, h, n, offset);
+  out->limited_range = GST_VIDEO_INFO_IS_YUV(&frame->info) &&
+                       GST_VIDEO_INFO_COLORIMETRY(&frame->info).range == GST_VIDEO_COLOR_RANGE_16_235;
   return out->luma.valid();
 }
 

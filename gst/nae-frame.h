@@ -16,6 +16,10 @@ struct Roi {
 
 struct FramePlanes {
   bool rgb = false;  // r/g/b set (packed RGB formats), else luma
+  // YUV luma whose caps say limited range (colorimetry range 16-235, GStreamer's
+  // default for YUV caps without colorimetry): score it through
+  // expand_limited_range() so thresholds and clip fractions mean full-range codes.
+  bool limited_range = false;
   ImageView luma;
   ImageView r, g, b;
 };

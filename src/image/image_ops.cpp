@@ -4,6 +4,8 @@
 #include "image/image_ops.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 #include <cstddef>
 
 #if defined(__SSE2__)
@@ -226,6 +228,55 @@ ImageView pack_copy(const ImageView& src, std::vector<std::uint8_t>& out) {
     }
   }
   return ImageView(out.data(), w, src.height, w, 1);
+}
+
+namespace {
+
+// round((v - 16) * 255 / 219), clipped: 9539 / 8192 gives the exactly rounded
+// value for every v in 0..255 (checked by the unit test).
+inline std::uint8_t stretch_limited(int v) {
+  const int r = ((v - 16) * 9539 + 4096) >> 13;
+  return static_cast<std::uint8_t>(std::clamp(r, 0, 255));
+}
+
+#if defined(NAE_HAVE_SSSE3_SPLIT)
+// 16 pixels per step: pmulhrsw computes (4 (v - 16) * 9539 + 2^14) >> 15, the
+// same rounding as stretch_limited(); packus clips to 0..255.  Returns the first
+// pixel not processed.
+__attribute__((target("ssse3"))) int stretch_row_ssse3(const std::uint8_t* in, int w, std::uint8_t* out) {
+  const __m128i zero = _mm_setzero_si128(), k16 = _mm_set1_epi16(16), scale = _mm_set1_epi16(9539);
+  int x = 0;
+  for (; x + 16 <= w; x += 16) {
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(in + x));
+    __m128i lo = _mm_slli_epi16(_mm_sub_epi16(_mm_unpacklo_epi8(v, zero), k16), 2);
+    __m128i hi = _mm_slli_epi16(_mm_sub_epi16(_mm_unpackhi_epi8(v, zero), k16), 2);
+    lo = _mm_mulhrs_epi16(lo, scale);
+    hi = _mm_mulhrs_epi16(hi, scale);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(out + x), _mm_packus_epi16(lo, hi));
+  }
+  return x;
+}
+#endif
+
+}  // namespace
+
+ImageView expand_limited_range(const ImageView& y, std::vector<std::uint8_t>& out) {
+  if (!y.valid()) return {};
+  out.resize(y.pixel_count());
+#if defined(NAE_HAVE_SSSE3_SPLIT)
+  static const bool ssse3 = __builtin_cpu_supports("ssse3");
+#endif
+  for (int r = 0; r < y.height; ++r) {
+    const std::uint8_t* in = y.row(r);
+    std::uint8_t* o = out.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(y.width);
+    int x = 0;
+#if defined(NAE_HAVE_SSSE3_SPLIT)
+    if (ssse3 && y.pixel_stride == 1) x = stretch_row_ssse3(in, y.width, o);
+#endif
+    const std::ptrdiff_t ps = y.pixel_stride;
+    for (; x < y.width; ++x) o[x] = stretch_limited(in[static_cast<std::ptrdiff_t>(x) * ps]);
+  }
+  return ImageView(out.data(), y.width, y.height, y.width, 1);
 }
 
 }  // namespace nae

@@ -34,4 +34,12 @@ bool split_planes(const ImageView& r, const ImageView& g, const ImageView& b,
 // Copy of any view into a packed buffer (row_stride == width, pixel_stride 1).
 ImageView pack_copy(const ImageView& src, std::vector<std::uint8_t>& out);
 
+// Limited-range ("studio swing") luma, Y in 16..235 as BT.601/BT.709 video and
+// UVC webcams deliver it, stretched to full-range codes into a packed buffer:
+// round((Y - 16) * 255 / 219), clipped to 0..255 (sub-black and super-white
+// clip).  The metric's thresholds (tau 15/235), clip fractions, gradient
+// normaliser and noise unit are defined on full-range codes, so a limited-range
+// frame is scored through this.  Returns an invalid view for an invalid input.
+ImageView expand_limited_range(const ImageView& y, std::vector<std::uint8_t>& out);
+
 }  // namespace nae

@@ -3,6 +3,9 @@
 #include <gst/check/gstharness.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -36,9 +39,9 @@ struct Harness {
     gst_object_unref(bus);
   }
   GstElement* element() const { return GST_ELEMENT(gst_object_ref(h->element)); }
-  void caps(const char* format, int w, int h_, int fps = 30) {
-    gchar* c = g_strdup_printf("video/x-raw,format=%s,width=%d,height=%d,framerate=%d/1", format, w,
-                               h_, fps);
+  void caps(const char* format, int w, int h_, int fps = 30, const char* extra = "") {
+    gchar* c = g_strdup_printf("video/x-raw,format=%s,width=%d,height=%d,framerate=%d/1%s", format, w,
+                               h_, fps, extra);
     gst_harness_set_src_caps_str(h, c);
     g_free(c);
   }
@@ -51,12 +54,12 @@ struct Harness {
 
 int ramp(int x, int y) { return 20 + (x * 3 + y * 2) % 200; }
 
-double expected_mean(int w, int h, int x0 = 0, int y0 = 0, int step = 1) {
+double expected_mean(int w, int h, int x0 = 0, int y0 = 0, int step = 1, bool limited = false) {
   double sum = 0.0;
   int n = 0;
   for (int y = y0; y < h; y += step)
     for (int x = x0; x < w; x += step) {
-      sum += ramp(x, y);
+      sum += limited ? nae_test::stretched_luma(ramp(x, y)) : ramp(x, y);
       ++n;
     }
   return sum / n;
@@ -84,8 +87,42 @@ TEST_F(Element, NegotiatesEveryListedFormatAndReadsTheRightPlane) {
     ASSERT_TRUE(nae_test::has_double(msgs[0], "mean", &mean));
     // Chroma and padding hold 233, the low byte of GRAY16 0xAB: only the
     // right samples give the ramp's mean.  RGB: R = G = B, so luma = value.
-    EXPECT_NEAR(mean, expected_mean(64, 48), 0.01);
+    // YUV caps without colorimetry are limited range (GStreamer's default).
+    const bool yuv = nae_test::is_yuv_format(format);
+    EXPECT_NEAR(mean, expected_mean(64, 48, 0, 0, 1, yuv), 0.01);
     EXPECT_TRUE(c.warnings.empty()) << c.warnings[0];
+  }
+}
+
+// The same Y samples mean other light in limited and full range: 16 is black in
+// one and dark grey in the other.  The caps decide (the clip fractions, thresholds
+// and noise unit follow the stretched codes: tests/metric/test_limited_range.cpp).
+TEST_F(Element, LimitedRangeLumaIsScoredAsFullRangeCodes) {
+  for (const char* format : {"I420", "NV12", "YUY2"}) {
+    for (bool limited : {true, false}) {
+      SCOPED_TRACE(std::string(format) + (limited ? " limited" : " full"));
+      Harness hx;
+      hx.caps(format, 64, 48, 30, limited ? ",colorimetry=bt601" : ",colorimetry=1:4:0:0");
+      // A ramp with a band at code 16 (limited-range black) in the top 12 rows.
+      auto band = [](int x, int y) { return y < 12 ? 16 : ramp(x, y); };
+      GstBuffer* in = nae_test::make_frame(gst_video_format_from_string(format), 64, 48, band);
+      GST_BUFFER_PTS(in) = 0;
+      GST_BUFFER_DURATION(in) = GST_SECOND / 30;
+      ASSERT_EQ(gst_harness_push(hx.h, in), GST_FLOW_OK);
+      gst_buffer_unref(gst_harness_pull(hx.h));
+      Collected c = hx.collect();
+      auto msgs = c.named("noiseawareae");
+      ASSERT_EQ(msgs.size(), 1u);
+      double mean = -1.0;
+      ASSERT_TRUE(nae_test::has_double(msgs[0], "mean", &mean));
+      double want = 0.0;
+      for (int y = 0; y < 48; ++y)
+        for (int x = 0; x < 64; ++x) want += limited ? nae_test::stretched_luma(band(x, y)) : band(x, y);
+      want /= 64.0 * 48.0;
+      // Limited: the band reads 0 (black, below tau_low); full: 16 (dark grey).
+      EXPECT_NEAR(mean, want, 0.01);
+      EXPECT_TRUE(c.warnings.empty()) << c.warnings[0];
+    }
   }
 }
 
@@ -232,7 +269,8 @@ TEST_F(Element, CapsChangesMidStream) {
     for (auto* m : msgs) expect_finite_message(m);
     double mean = 0.0;
     ASSERT_TRUE(nae_test::has_double(msgs.back(), "mean", &mean));
-    EXPECT_NEAR(mean, expected_mean(s.w, s.h), 0.01);
+    const bool yuv = nae_test::is_yuv_format(s.format);
+    EXPECT_NEAR(mean, expected_mean(s.w, s.h, 0, 0, 1, yuv), 0.01);
   }
 }
 

@@ -18,10 +18,11 @@ using nae_test::PipelineTest;
 
 int ramp(int x, int y) { return 20 + (x * 3 + y * 2) % 200; }
 
-double ramp_mean(int w, int h) {
+// limited: as the element reads a YUV frame without colorimetry (limited range).
+double ramp_mean(int w, int h, bool limited = false) {
   double sum = 0.0;
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) sum += ramp(x, y);
+    for (int x = 0; x < w; ++x) sum += limited ? nae_test::stretched_luma(ramp(x, y)) : ramp(x, y);
   return sum / (w * h);
 }
 
@@ -89,7 +90,7 @@ TEST_F(Hostile, RenegotiatesSizeAndFormatRepeatedly) {
     EXPECT_EQ(h, static_cast<guint>(s.h));
     double mean = 0.0;
     ASSERT_TRUE(nae_test::has_double(m[i], "mean", &mean));
-    EXPECT_NEAR(mean, ramp_mean(s.w, s.h), 0.01);
+    EXPECT_NEAR(mean, ramp_mean(s.w, s.h, nae_test::is_yuv_format(s.format)), 0.01);
     EXPECT_TRUE(nae_test::finite_message(m[i]));
   }
 }

@@ -418,4 +418,13 @@ bool has_double(const GstStructure* s, const char* field, double* value) {
   return std::isfinite(v);
 }
 
+int stretched_luma(int v) {
+  return static_cast<int>(std::clamp(std::lround((v - 16) * 255.0 / 219.0), 0L, 255L));
+}
+
+bool is_yuv_format(const char* format) {
+  const GstVideoFormatInfo* info = gst_video_format_get_info(gst_video_format_from_string(format));
+  return info != nullptr && GST_VIDEO_FORMAT_INFO_IS_YUV(info);
+}
+
 }  // namespace nae_test

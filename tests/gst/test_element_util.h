@@ -64,4 +64,10 @@ bool has_double(const GstStructure* s, const char* field, double* value = nullpt
 // The nick of an enum property's current value ("" without the property, "?" for an unknown value).
 std::string enum_nick(GstElement* element, const char* property);
 
+// YUV caps without colorimetry are limited range (GStreamer's default), and the
+// element scores their luma stretched to full range (expand_limited_range()):
+// what a code value v reads as then, and whether `format` is such a format.
+int stretched_luma(int v);
+bool is_yuv_format(const char* format);
+
 }  // namespace nae_test

@@ -48,3 +48,8 @@ algorithm_doc_test_exe = executable('test_algorithm_doc', 'test_algorithm_doc.cp
   cpp_args: ['-DNAE_ALGORITHM_DOC="' + (meson.project_source_root() / 'docs' / 'algorithm.md') + '"'],
   dependencies: [nae_sim_dep, gtest_dep])
 test('algorithm_doc', algorithm_doc_test_exe, protocol: 'gtest', suite: 'metric', timeout: 60)
+
+# Limited-range (16..235) luma scored like full range (issue 16).
+limited_range_test_exe = executable('test_limited_range', 'test_limited_range.cpp',
+  dependencies: [nae_core_dep, gtest_dep])
+test('limited_range', limited_range_test_exe, protocol: 'gtest', suite: 'metric', timeout: 60)
