@@ -18,6 +18,15 @@ def fail(msg):
     sys.exit(1)
 
 
+def default_and_option(tool, img, option, value):
+    """nae-score --json on img with default settings and with `option value`."""
+    rc, out, err = run([tool, "--json", img])
+    rc2, out2, err2 = run([tool, "--json", option, value, img])
+    if rc != 0 or rc2 != 0:
+        fail("%s %s: rc=%d/%d %s %s" % (option, value, rc, rc2, err, err2))
+    return json.loads(out), json.loads(out2)
+
+
 def check_score(tool, data):
     gray = os.path.join(data, "camera.png")
     colour = os.path.join(data, "chelsea.png")
@@ -65,12 +74,7 @@ def check_score(tool, data):
 
     # --noise-method pca: finite noise from the PCA estimator, the other terms as masked.
     for img in (gray, colour):
-        rc, out, err = run([tool, "--json", img])
-        masked = json.loads(out)
-        rc2, out2, err2 = run([tool, "--json", "--noise-method", "pca", img])
-        if rc != 0 or rc2 != 0:
-            fail("--noise-method pca: rc=%d/%d %s %s" % (rc, rc2, err, err2))
-        pca = json.loads(out2)
+        masked, pca = default_and_option(tool, img, "--noise-method", "pca")
         if masked.get("noise_method") != "masked" or pca.get("noise_method") != "pca":
             fail("noise_method field: %s / %s" % (masked, pca))
         if not math.isfinite(pca["noise"]) or pca["noise"] <= 0 or pca["noise"] == masked["noise"]:
@@ -90,12 +94,7 @@ def check_score(tool, data):
     # --reference matlab: the authors' rules (borders in, N-1 std), so gradient and
     # noise move a little, entropy (all pixels either way) does not; eq. 9 still holds.
     for img in (gray, colour):
-        rc, out, err = run([tool, "--json", img])
-        default = json.loads(out)
-        rc2, out2, err2 = run([tool, "--json", "--reference", "matlab", img])
-        if rc != 0 or rc2 != 0:
-            fail("--reference matlab: rc=%d/%d %s %s" % (rc, rc2, err, err2))
-        ref = json.loads(out2)
+        default, ref = default_and_option(tool, img, "--reference", "matlab")
         if default.get("reference") != "default" or ref.get("reference") != "matlab":
             fail("reference field: %s / %s" % (default, ref))
         for term in ("gradient", "noise"):
