@@ -38,9 +38,13 @@ ControlLimits sanitize_limits(const ControlLimits& in, double frame_interval_us)
 std::unique_ptr<ExposureController> make_controller(const std::string& name,
                                                     const ControlLimits& limits,
                                                     const NelderMeadParams& nm,
-                                                    const MeanBrightnessParams& mean) {
+                                                    const MeanBrightnessParams& mean,
+                                                    const LadderSearchParams& ladder) {
   if (name == "noise-aware" || name == "nelder-mead" || name == "nm") {
     return std::make_unique<NelderMeadController>(limits, nm);
+  }
+  if (name == "ladder" || name == "ladder-search") {
+    return std::make_unique<LadderSearchController>(limits, ladder);
   }
   if (name == "mean" || name == "mean-brightness") {
     return std::make_unique<MeanBrightnessController>(limits, mean);

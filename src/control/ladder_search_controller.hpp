@@ -1,0 +1,151 @@
+// Ladder search for the noise-aware exposure optimum (issue 15), split like libcamera's
+// libipa: the search runs over one axis, the total exposure in stops; ExposureSplit turns a
+// total into (exposure, gain), exposure first, so the search moves along the
+// equal-brightness line towards the lowest gain for free and only uses gain once the
+// exposure is at its cap; ScoreSpread estimates the score's frame-to-frame spread online;
+// SceneWatch restarts the search when the held scene changes.
+//
+// Search (one frame per probe by default):
+//  1. Ladder: from the start's total exposure, rungs of rung_stops in the direction that
+//     moves the frame mean towards usable_target_mean (bigger steps, up to max_jump_stops,
+//     while the frame is too dark or bright to rank).  The image brightness thus moves
+//     monotonically.  The climb ends at the box edge, when the frame leaves the usable band,
+//     or once the score has clearly fallen past the best rung (by drop_sds standard errors
+//     on one rung, or by tie_sds on two in a row) on a frame brighter (climbing) or darker
+//     (descending) than the best rung and than past_peak_mean_climbing (darker than
+//     past_peak_mean_descending): at low exposure the masked noise estimate can grow faster
+//     than gradient and entropy, so the score first falls with exposure (issue 15's desk
+//     scene), and near saturation clipping hides noise; a fall there says nothing.  If the best rung is the first one, the ladder continues on its other side.
+//  2. Refinement: up to refine_probes bisections between the best point and its better
+//     neighbour on the axis (past the cap this is along gain at the longest exposure).
+//  3. Ties: while the two best points differ by less than tie_sds standard errors of the
+//     difference, the one with fewer frames is measured again (at most max_remeasures).
+// Then the best point is held; see SceneWatch for the restart rule.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "control/controller.hpp"
+#include "control/exposure.hpp"
+#include "control/exposure_split.hpp"
+#include "control/scene_watch.hpp"
+#include "control/score_spread.hpp"
+
+namespace nae {
+
+struct LadderSearchParams {
+  double rung_stops = 1.0;       // ladder spacing, stops of total exposure
+  double max_jump_stops = 3.0;   // largest step while the frame cannot be ranked
+  // Frames with a mean outside [usable_mean_min, usable_mean_max] are stepped towards the
+  // band (same meaning as NelderMeadParams' pre-seek band).
+  double usable_mean_min = 40.0;
+  double usable_mean_max = 220.0;
+  double usable_target_mean = 110.0;
+  // A falling score ends a climb only on frames brighter than past_peak_mean_climbing, and
+  // a descent only on frames darker than past_peak_mean_descending: near either end of the
+  // range the score can first fall before it rises to the optimum (noise estimate growing
+  // faster than gradient and entropy at low exposure; clipping hiding noise when bright).
+  double past_peak_mean_climbing = 90.0;
+  double past_peak_mean_descending = 140.0;
+  double drop_sds = 3.0;         // one rung this far below the best (standard errors) ends the ladder
+  double tie_sds = 2.0;          // two rungs below by this much end it; closer points are ties
+  unsigned refine_probes = 2;
+  double min_refine_stops = 0.2;  // bisection stops when the step gets smaller
+  unsigned max_remeasures = 4;
+  unsigned max_probes = 30;       // probes per search (re-measures included)
+  // Prior of the score spread (sd of one frame at one setting, relative to
+  // max(1, |score|)) before any repeat is measured, and its weight in degrees of freedom.
+  double spread_prior_sd = 0.03;
+  double spread_prior_dof = 2.0;
+  unsigned probe_frames = 1;      // frames averaged per probe
+  unsigned settle_frames = 0;     // frames of a new command discarded after it is in effect
+  unsigned command_timeout_frames = 30;  // resend a lost command after this many frames (0: never)
+  SceneWatchParams watch;
+
+  std::string validate() const;  // empty when valid
+};
+
+class LadderSearchController : public ExposureController {
+ public:
+  explicit LadderSearchController(const ControlLimits& limits = {}, const LadderSearchParams& params = {});
+
+  ControllerOutput step(const FrameMeasurement& frame, const AppliedControls& applied) override;
+  void reset() override;
+  void set_limits(const ControlLimits& limits) override;
+  const ControlLimits& limits() const override { return split_.limits(); }
+  ControllerState state() const override { return state_; }
+  ExposureGain best() const override;
+  const char* name() const override { return "ladder"; }
+
+  const LadderSearchParams& params() const { return params_; }
+  void set_params(const LadderSearchParams& params);  // invalid params are ignored
+  double best_score() const;
+  // Current estimate of one frame's score spread (sd).
+  double score_spread() const { return spread_.sd(); }
+  unsigned probes() const { return probes_; }
+
+ private:
+  enum class Phase { Start, Ladder, Refine, Remeasure, Hold };
+  struct Point {
+    double stops = 0.0;
+    double score_sum = 0.0;
+    double score_sq = 0.0;
+    double mean_sum = 0.0;
+    unsigned n = 0;
+    bool valid = true;
+    double score() const { return n ? score_sum / n : 0.0; }
+    double mean() const { return n ? mean_sum / n : 0.0; }
+  };
+
+  double frame_score(const FrameMeasurement& frame) const;
+  // Sets direction_ and first_stops_ (the first rung) from the start's total and mean.
+  void begin_search(double stops, double mean, int direction);
+  void measure(double stops, ControllerOutput* out);
+  void on_measured(const Point& sample, ControllerOutput* out);
+  void next_rung(const Point& last, ControllerOutput* out);
+  bool ladder_done(const Point& last) const;
+  // The last rung lies beyond the best one in the ladder's direction, in the part of the
+  // range where a falling score means the peak was passed.
+  bool past_best(const Point& last) const;
+  void refine(ControllerOutput* out);
+  void remeasure_or_hold(ControllerOutput* out);
+  void hold(ControllerOutput* out);
+  Point* find(double stops);
+  const Point* best_point() const;
+  void update_spread();
+  double margin(const Point& a, const Point& b, double sds) const;
+  ControllerOutput finish_step(ControllerOutput out) const;
+
+  ExposureSplit split_;
+  LadderSearchParams params_;
+  ControllerState state_ = ControllerState::Idle;
+  Phase phase_ = Phase::Start;
+  ScoreSpread spread_;
+  double kept_sum_sq_ = 0.0;  // spread evidence kept from earlier holds
+  unsigned kept_dof_ = 0;
+  SceneWatch watch_;
+
+  std::vector<Point> points_;  // measured points of this search
+  int direction_ = 1;
+  bool reversed_ = false;
+  double first_stops_ = 0.0;  // first rung of the ladder
+  unsigned falling_ = 0;      // consecutive rungs below the best
+  unsigned refines_ = 0;
+  unsigned remeasures_ = 0;
+  unsigned probes_ = 0;
+  double held_stops_ = 0.0;
+  double held_score_ = 0.0;
+  double camera_stops_ = -1.0;  // where the camera is (commanded and landed)
+
+  std::uint64_t next_id_ = 1;
+  std::uint64_t pending_id_ = 0;
+  bool pending_any_ = true;  // no command in flight: take the applied values as they are
+  double pending_stops_ = 0.0;
+  unsigned pending_frames_ = 0;
+  unsigned settle_left_ = 0;
+  Point accum_;
+};
+
+}  // namespace nae
