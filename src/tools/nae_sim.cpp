@@ -59,6 +59,9 @@ struct Options {
   unsigned bench_scenes = 0;     // --bench N: N procedural scenes x --bench-starts
   unsigned bench_starts = 2;
   std::vector<std::string> bench_files;
+  std::vector<std::string> bench_controllers;
+  bool bench_issue_starts = false;
+  unsigned bench_parity = 0;
   SensorParams sensor;           // IMX174-like defaults; black level and response by flag
 };
 
@@ -79,7 +82,7 @@ void usage(std::FILE* out) {
       "  --metric NAME           noise-aware | gradient | entropy | gradient-entropy |\n"
       "                          noise-aware-robust | mean | shim2014 | zhang2017 | kim2018\n"
       "  --noise-method NAME     masked (the paper) | pca (patch PCA)\n"
-      "  --controller NAME       noise-aware | mean | gradient-ascent (NM / mean AE / zhang2017-style)\n"
+      "  --controller NAME       nelder-mead (alias noise-aware) | ladder | mean | gradient-ascent\n"
       "  --settle N --average N  frames discarded / averaged per evaluation (0 / 1)\n"
       "  --polish N --confirms N --max-evaluations N   Nelder-Mead options (1 / 3 / 30)\n"
       "  --blur PX_PER_S --flicker HZ --flicker-depth D\n"
@@ -92,7 +95,10 @@ void usage(std::FILE* out) {
       "  --sweep-exposures N --sweep-gains N --sweep-seeds N   grid (41 x 25, 3 seeds)\n"
       "  --surface-csv FILE      write the sweep surface as CSV\n"
       "  --bench N               convergence statistics: N procedural scenes (dim..bright)\n"
-      "  --bench-starts N        random starts per scene (2); --bench-file FILE adds a photo\n",
+      "  --bench-starts N        random starts per scene (2); --bench-file FILE adds a photo\n"
+      "  --bench-controllers A,B run several controllers on the same scenes and starts\n"
+      "  --bench-issue-starts    add issue 15's starts (200us/0dB 1ms/24dB 60ms/0dB 5ms/12dB)\n"
+      "  --bench-parity odd|even procedural scenes with odd (development) or even (held-out) seeds\n",
       out);
 }
 
@@ -113,6 +119,25 @@ bool parse_unsigned(const char* s, unsigned long long* out) {
   return true;
 }
 
+std::vector<std::string> split_list(const std::string& s) {
+  std::vector<std::string> out;
+  std::size_t from = 0;
+  while (from <= s.size()) {
+    const std::size_t comma = std::min(s.find(',', from), s.size());
+    if (comma > from) out.push_back(s.substr(from, comma - from));
+    from = comma + 1;
+  }
+  return out;
+}
+
+bool parse_parity(const std::string& v, unsigned* out) {
+  if (v == "odd") *out = 1;
+  else if (v == "even") *out = 2;
+  else if (v == "all") *out = 0;
+  else return false;
+  return true;
+}
+
 // Returns false (after printing why) on bad arguments.
 bool parse(int argc, char** argv, Options* o) {
   for (int i = 1; i < argc; ++i) {
@@ -123,6 +148,7 @@ bool parse(int argc, char** argv, Options* o) {
     }
     if (a == "--sweep") { o->sweep = true; continue; }
     if (a == "--quiet") { o->quiet = true; continue; }
+    if (a == "--bench-issue-starts") { o->bench_issue_starts = true; continue; }
     if (a == "--linear") { o->sensor.response = ResponseCurve::Linear; continue; }
     if (i + 1 >= argc) {
       std::fprintf(stderr, "nae-sim: unknown option or missing value: %s\n", a.c_str());
@@ -184,6 +210,8 @@ bool parse(int argc, char** argv, Options* o) {
     else if (a == "--bench") uns(&o->bench_scenes);
     else if (a == "--bench-starts") uns(&o->bench_starts);
     else if (a == "--bench-file") o->bench_files.push_back(v);
+    else if (a == "--bench-controllers") o->bench_controllers = split_list(v);
+    else if (a == "--bench-parity") ok = parse_parity(v, &o->bench_parity);
     else {
       std::fprintf(stderr, "nae-sim: unknown option %s\n", a.c_str());
       return false;
@@ -264,6 +292,9 @@ int main(int argc, char** argv) {
     b.metric = *kind;
     b.noise_method = *noise_method;
     b.controller = o.controller;
+    b.controllers = o.bench_controllers;
+    if (o.bench_issue_starts) b.fixed_starts = tools::issue15_starts();
+    b.parity = o.bench_parity;
     b.seed = o.seed;
     b.quiet = o.quiet;
     b.nm.settle_frames = o.settle;
@@ -273,10 +304,6 @@ int main(int argc, char** argv) {
     b.nm.max_evaluations = o.max_evaluations;
     if (!b.nm.validate().empty()) {
       std::fprintf(stderr, "nae-sim: %s\n", b.nm.validate().c_str());
-      return 2;
-    }
-    if (!make_controller(o.controller)) {
-      std::fprintf(stderr, "nae-sim: unknown controller '%s' (noise-aware | mean | gradient-ascent)\n", o.controller.c_str());
       return 2;
     }
     return tools::run_bench(b);
@@ -365,7 +392,7 @@ int main(int argc, char** argv) {
   mb.settle_frames = o.settle;
   std::unique_ptr<ExposureController> ctrl = make_controller(o.controller, sp.limits, nm, mb);
   if (!ctrl) {
-    std::fprintf(stderr, "nae-sim: unknown controller '%s' (noise-aware | mean | gradient-ascent)\n", o.controller.c_str());
+    std::fprintf(stderr, "nae-sim: unknown controller '%s' (nelder-mead | noise-aware | ladder | mean | gradient-ascent)\n", o.controller.c_str());
     return 2;
   }
 

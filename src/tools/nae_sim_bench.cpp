@@ -1,7 +1,7 @@
 #include "nae_sim_bench.hpp"
 
 #include <algorithm>
-#include <chrono>
+
 #include <cmath>
 #include <cstdio>
 
@@ -30,7 +30,76 @@ double percentile(std::vector<double> v, double q) {
   return i + 1 < v.size() ? v[i] * (1.0 - t) + v[i + 1] * t : v[i];
 }
 
+struct RunFigures {
+  nae::sim::LoopSummary loop;
+  nae::sim::SweepPoint held;
+  double gap_range = 0.0;   // (best - held) / (max - min) of the sweep
+  double gap_median = 0.0;  // (best - held) / (best - median of valid points)
+  double converged_mean = 0.0;
+  double max_mean_ratio = 1.0;  // over frames 10.. of frame mean / converged mean
+  double min_mean_ratio = 1.0;
+};
+
+struct Tally {
+  std::vector<double> frames, gaps_range, gaps_median, step_ns;
+  double max_ratio = 1.0, min_ratio = 1.0;
+  unsigned runs = 0, converged = 0, stale = 0, within_gaps = 0, within_flash = 0, moved_after = 0;
+};
+
+double median_valid_score(const nae::sim::SweepResult& truth) {
+  std::vector<double> v;
+  for (const auto& p : truth.points)
+    if (p.valid) v.push_back(p.score);
+  return v.empty() ? truth.min_score : percentile(v, 0.5);
+}
+
+RunFigures run_one(nae::sim::CameraSimulator& sim, QualityMetric& metric, ExposureController& ctrl, unsigned frames,
+                   const nae::sim::CameraSimulator& probe, const nae::sim::SweepResult& truth, double median) {
+  using namespace nae::sim;
+  RunFigures f;
+  std::vector<double> means;
+  LoopOptions lo;
+  lo.frames = frames;
+  lo.on_frame = [&means](const LoopFrame& fr) { means.push_back(fr.metric.mean); };
+  f.loop = run_closed_loop(sim, metric, ctrl, lo);
+  f.held = score_point(probe, metric, f.loop.final_value, SweepGrid{}.seeds);
+  f.gap_range = (truth.best.score - f.held.score) / std::max(1e-9, truth.max_score - truth.min_score);
+  f.gap_median = (truth.best.score - f.held.score) / std::max(1e-9, truth.best.score - median);
+  const std::size_t tail = std::min<std::size_t>(10, means.size());
+  double sum = 0.0;
+  for (std::size_t i = means.size() - tail; i < means.size(); ++i) sum += means[i];
+  f.converged_mean = tail ? sum / static_cast<double>(tail) : 0.0;
+  const double ref = std::max(1.0, f.converged_mean);
+  for (std::size_t i = 10; i < means.size(); ++i) {
+    f.max_mean_ratio = std::max(f.max_mean_ratio, means[i] / ref);
+    f.min_mean_ratio = std::min(f.min_mean_ratio, means[i] / ref);
+  }
+  return f;
+}
+
+void print_summary(const std::string& name, const Tally& t, const BenchOptions& o) {
+  const double worst_frames = t.frames.empty() ? 0.0 : *std::max_element(t.frames.begin(), t.frames.end());
+  const double worst_gap = t.gaps_range.empty() ? 0.0 : *std::max_element(t.gaps_range.begin(), t.gaps_range.end());
+  const double worst_gap_m =
+      t.gaps_median.empty() ? 0.0 : *std::max_element(t.gaps_median.begin(), t.gaps_median.end());
+  std::printf("{\"bench\":true,\"controller\":\"%s\",\"runs\":%u,\"converged\":%u,\"delay\":%u,"
+              "\"frames_median\":%s,\"frames_p90\":%s,\"frames_worst\":%s,\"gap_median\":%s,\"gap_worst\":%s,"
+              "\"gap_vs_median_median\":%s,\"gap_vs_median_worst\":%s,\"within_both_gaps\":%u,"
+              "\"mean_ratio_max\":%s,\"mean_ratio_min\":%s,\"within_flash_band\":%u,\"moved_after_converged\":%u,"
+              "\"stale_frames_used\":%u,\"step_ns_median\":%s,\"width\":%d,\"height\":%d}\n",
+              name.c_str(), t.runs, t.converged, o.delay, num(percentile(t.frames, 0.5)).c_str(),
+              num(percentile(t.frames, 0.9)).c_str(), num(worst_frames).c_str(),
+              num(percentile(t.gaps_range, 0.5)).c_str(), num(worst_gap).c_str(),
+              num(percentile(t.gaps_median, 0.5)).c_str(), num(worst_gap_m).c_str(), t.within_gaps,
+              num(t.max_ratio).c_str(), num(t.min_ratio).c_str(), t.within_flash, t.moved_after, t.stale,
+              num(percentile(t.step_ns, 0.5)).c_str(), o.width, o.height);
+}
+
 }  // namespace
+
+std::vector<ExposureGain> issue15_starts() {
+  return {{200.0, 0.0}, {1000.0, 24.0}, {60000.0, 0.0}, {5000.0, 12.0}};
+}
 
 int run_bench(const BenchOptions& o) {
   using namespace nae::sim;
@@ -39,6 +108,14 @@ int run_bench(const BenchOptions& o) {
   mp.noise_method = o.noise_method;
   QualityMetric metric(mp);
   const ControlLimits limits = sanitize_limits(o.limits, o.frame_interval_us);
+  const std::vector<std::string> controllers =
+      o.controllers.empty() ? std::vector<std::string>{o.controller} : o.controllers;
+  for (const std::string& c : controllers) {
+    if (!make_controller(c)) {
+      std::fprintf(stderr, "nae-sim: unknown controller '%s'\n", c.c_str());
+      return 2;
+    }
+  }
 
   struct SceneSpec {
     std::string file;
@@ -49,12 +126,13 @@ int run_bench(const BenchOptions& o) {
   for (unsigned i = 0; i < o.scenes; ++i) {
     // Dim to bright: 0.3 .. 30 e-/us for a white surface.
     const double t = o.scenes > 1 ? static_cast<double>(i) / (o.scenes - 1) : 0.5;
-    specs.push_back({"", o.seed + i, 0.3 * std::pow(100.0, t)});
+    const std::uint64_t seed = o.seed + i;
+    if ((o.parity == 1 && seed % 2 == 0) || (o.parity == 2 && seed % 2 == 1)) continue;
+    specs.push_back({"", seed, 0.3 * std::pow(100.0, t)});
   }
   for (std::size_t i = 0; i < o.files.size(); ++i) specs.push_back({o.files[i], o.seed + 100 + i, 8.0});
 
-  std::vector<double> frames, gaps, step_ns;
-  unsigned runs = 0, converged = 0, stale = 0;
+  std::vector<Tally> tallies(controllers.size());
   Rng start_rng(mix_seed(o.seed, 77));
   for (const SceneSpec& spec : specs) {
     SceneLoadOptions so;
@@ -74,53 +152,58 @@ int run_bench(const BenchOptions& o) {
     const Scene scene = loaded.scene;
     const CameraSimulator probe(scene, sp);
     const SweepResult truth = sweep_surface(probe, metric, SweepGrid{});
-    const double range = std::max(1e-9, truth.max_score - truth.min_score);
+    const double median = median_valid_score(truth);
+    std::vector<ExposureGain> starts = o.fixed_starts;
     for (unsigned s = 0; s < o.starts; ++s) {
       // Random start over the whole box, log-uniform exposure.
       const double u = start_rng.uniform();
       const double v = start_rng.uniform();
-      sp.initial.exposure_us = limits.exposure_min_us * std::pow(limits.exposure_max_us / limits.exposure_min_us, u);
-      sp.initial.gain_db = limits.gain_min_db + v * (limits.gain_max_db - limits.gain_min_db);
+      starts.push_back({limits.exposure_min_us * std::pow(limits.exposure_max_us / limits.exposure_min_us, u),
+                        limits.gain_min_db + v * (limits.gain_max_db - limits.gain_min_db)});
+    }
+    for (std::size_t s = 0; s < starts.size(); ++s) {
+      sp.initial = starts[s];
       sp.seed = mix_seed(spec.seed, s);
-      CameraSimulator sim(scene, sp);
-      auto ctrl = make_controller(o.controller, limits, o.nm);
-      LoopOptions lo;
-      lo.frames = o.frames;
-      const LoopSummary r = run_closed_loop(sim, metric, *ctrl, lo);
-      const SweepPoint held = score_point(probe, metric, r.final_value, SweepGrid{}.seeds);
-      const double gap = (truth.best.score - held.score) / range;
-      ++runs;
-      if (r.converged) {
-        ++converged;
-        frames.push_back(static_cast<double>(r.frames_to_converge));
-      }
-      gaps.push_back(gap);
-      stale += r.stale_used;
-      step_ns.insert(step_ns.end(), r.step_ns.begin(), r.step_ns.end());
-      if (!o.quiet) {
-        std::printf("{\"scene\":\"%s\",\"seed\":%llu,\"brightness\":%s,\"start_exposure_us\":%s,"
+      for (std::size_t c = 0; c < controllers.size(); ++c) {
+        CameraSimulator sim(scene, sp);
+        auto ctrl = make_controller(controllers[c], limits, o.nm);
+        const RunFigures f = run_one(sim, metric, *ctrl, o.frames, probe, truth, median);
+        const LoopSummary& r = f.loop;
+        Tally& t = tallies[c];
+        ++t.runs;
+        if (r.converged) {
+          ++t.converged;
+          t.frames.push_back(static_cast<double>(r.frames_to_converge));
+        }
+        t.gaps_range.push_back(f.gap_range);
+        t.gaps_median.push_back(f.gap_median);
+        if (f.gap_range <= 0.02 && f.gap_median <= 0.10) ++t.within_gaps;
+        if (f.max_mean_ratio <= 1.6 && f.min_mean_ratio >= 0.6) ++t.within_flash;
+        if (r.commands_after_converged > 0 || r.restarts > 0) ++t.moved_after;
+        t.max_ratio = std::max(t.max_ratio, f.max_mean_ratio);
+        t.min_ratio = std::min(t.min_ratio, f.min_mean_ratio);
+        t.stale += r.stale_used;
+        t.step_ns.insert(t.step_ns.end(), r.step_ns.begin(), r.step_ns.end());
+        if (o.quiet) continue;
+        std::printf("{\"controller\":\"%s\",\"scene\":\"%s\",\"seed\":%llu,\"brightness\":%s,\"start_exposure_us\":%s,"
                     "\"start_gain_db\":%s,\"converged\":%s,\"frames_to_converge\":%ld,\"exposure_us\":%s,"
                     "\"gain_db\":%s,\"score\":%s,\"best_exposure_us\":%s,\"best_gain_db\":%s,\"best_score\":%s,"
-                    "\"gap\":%s,\"restarts\":%u,\"stale_frames_used\":%u}\n",
-                    spec.file.empty() ? "procedural" : spec.file.c_str(),
+                    "\"gap\":%s,\"gap_vs_median\":%s,\"converged_mean\":%s,\"mean_ratio_max\":%s,"
+                    "\"mean_ratio_min\":%s,\"restarts\":%u,\"commands_after_converged\":%u,\"stale_frames_used\":%u}\n",
+                    controllers[c].c_str(), spec.file.empty() ? "procedural" : spec.file.c_str(),
                     static_cast<unsigned long long>(spec.seed), num(spec.brightness).c_str(),
                     num(sp.initial.exposure_us).c_str(), num(sp.initial.gain_db).c_str(),
                     r.converged ? "true" : "false", r.frames_to_converge, num(r.final_value.exposure_us).c_str(),
-                    num(r.final_value.gain_db).c_str(), num(held.score).c_str(),
+                    num(r.final_value.gain_db).c_str(), num(f.held.score).c_str(),
                     num(truth.best.value.exposure_us).c_str(), num(truth.best.value.gain_db).c_str(),
-                    num(truth.best.score).c_str(), num(gap).c_str(), r.restarts, r.stale_used);
+                    num(truth.best.score).c_str(), num(f.gap_range).c_str(), num(f.gap_median).c_str(),
+                    num(f.converged_mean).c_str(), num(f.max_mean_ratio).c_str(), num(f.min_mean_ratio).c_str(),
+                    r.restarts, r.commands_after_converged, r.stale_used);
         std::fflush(stdout);
       }
     }
   }
-  const double worst_frames = frames.empty() ? 0.0 : *std::max_element(frames.begin(), frames.end());
-  const double worst_gap = gaps.empty() ? 0.0 : *std::max_element(gaps.begin(), gaps.end());
-  std::printf("{\"bench\":true,\"controller\":\"%s\",\"runs\":%u,\"converged\":%u,\"delay\":%u,"
-              "\"frames_median\":%s,\"frames_p90\":%s,\"frames_worst\":%s,\"gap_median\":%s,\"gap_worst\":%s,"
-              "\"stale_frames_used\":%u,\"step_ns_median\":%s,\"width\":%d,\"height\":%d}\n",
-              o.controller.c_str(), runs, converged, o.delay, num(percentile(frames, 0.5)).c_str(),
-              num(percentile(frames, 0.9)).c_str(), num(worst_frames).c_str(), num(percentile(gaps, 0.5)).c_str(),
-              num(worst_gap).c_str(), stale, num(percentile(step_ns, 0.5)).c_str(), o.width, o.height);
+  for (std::size_t c = 0; c < controllers.size(); ++c) print_summary(controllers[c], tallies[c], o);
   return 0;
 }
 

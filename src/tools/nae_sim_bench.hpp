@@ -24,12 +24,24 @@ struct BenchOptions {
   MetricKind metric = MetricKind::NoiseAware;
   NoiseMethod noise_method = NoiseMethod::Masked;
   std::string controller = "noise-aware";
+  // More controllers run on the same scenes and starts (sharing the sweep); empty: controller.
+  std::vector<std::string> controllers;
+  // Fixed starts run on every scene before the random ones (issue 15: 200 us / 0 dB,
+  // 1 ms / 24 dB, 60 ms / 0 dB, 5 ms / 12 dB with --bench-issue-starts).
+  std::vector<ExposureGain> fixed_starts;
+  unsigned parity = 0;            // procedural scenes: 0 all, 1 odd seeds only, 2 even seeds only
   std::uint64_t seed = 1;
   bool quiet = false;             // summary only
   NelderMeadParams nm;
 };
 
-// Prints one JSON line per run and a final summary line; returns the exit code.
+// The issue-15 starts (see BenchOptions::fixed_starts).
+std::vector<ExposureGain> issue15_starts();
+
+// Prints one JSON line per run and a summary line per controller; returns the exit code.
+// Per run: frames to converge, held setting, the gap as a fraction of the swept score range
+// and of (swept best - swept median of valid points), and the extreme ratios of a frame
+// mean to the converged mean (mean of the run's last 10 frames) from frame 10 on.
 int run_bench(const BenchOptions& options);
 
 }  // namespace nae::tools
