@@ -64,6 +64,7 @@ void LadderSearchController::reset() {
   points_.clear();
   direction_ = 1;
   reversed_ = false;
+  have_prev_ = false;
   falling_ = refines_ = remeasures_ = probes_ = 0;
   camera_stops_ = -1.0;
   pending_any_ = true;
@@ -263,8 +264,14 @@ void LadderSearchController::on_measured(const Point& sample, ControllerOutput* 
   update_spread();
   switch (phase_) {
     case Phase::Ladder: {
+      // Falling: below the best and below the previous rung, both beyond the noise (on a
+      // flat stretch of the dip one of the two fails half the time).
       const Point& b = *best_point();
-      falling_ = (past_best(last) && last.score() < b.score() - margin(last, b, params_.tie_sds)) ? falling_ + 1 : 0;
+      const bool below_best = last.score() < b.score() - margin(last, b, params_.tie_sds);
+      const bool below_prev = have_prev_ && last.score() < prev_score_ - params_.tie_sds * spread_.difference_sd(last.n, 1);
+      falling_ = (past_best(last) && below_best && below_prev) ? falling_ + 1 : 0;
+      have_prev_ = true;
+      prev_score_ = last.score();
       next_rung(last, out);
       return;
     }
@@ -305,6 +312,7 @@ void LadderSearchController::next_rung(const Point& last, ControllerOutput* out)
       reversed_ = true;
       direction_ = -direction_;
       falling_ = 0;
+      prev_score_ = b.score();
       measure(std::min(split_.max_stops(), std::max(0.0, other)), out);
       return;
     }

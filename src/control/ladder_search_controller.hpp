@@ -11,7 +11,7 @@
 //     while the frame is too dark or bright to rank).  The image brightness thus moves
 //     monotonically.  The climb ends at the box edge, when the frame leaves the usable band,
 //     or once the score has clearly fallen past the best rung (by drop_sds standard errors
-//     on one rung, or by tie_sds on two in a row) on a frame brighter (climbing) or darker
+//     on one rung, or by tie_sds below the best and the previous rung on two in a row) on a frame brighter (climbing) or darker
 //     (descending) than the best rung and than past_peak_mean_climbing (darker than
 //     past_peak_mean_descending): at low exposure the masked noise estimate can grow faster
 //     than gradient and entropy, so the score first falls with exposure (issue 15's desk
@@ -49,7 +49,10 @@ struct LadderSearchParams {
   // faster than gradient and entropy at low exposure; clipping hiding noise when bright).
   double past_peak_mean_climbing = 90.0;
   double past_peak_mean_descending = 140.0;
-  double drop_sds = 3.0;         // one rung this far below the best (standard errors) ends the ladder
+  // One rung this far below the best (standard errors of the difference) ends the ladder.
+  // Large, because with one frame per rung a dip of about 2 standard errors plus one
+  // frame's noise must not pass for the fall after the peak.
+  double drop_sds = 4.0;
   double tie_sds = 2.0;          // two rungs below by this much end it; closer points are ties
   unsigned refine_probes = 2;
   double min_refine_stops = 0.2;  // bisection stops when the step gets smaller
@@ -131,7 +134,9 @@ class LadderSearchController : public ExposureController {
   int direction_ = 1;
   bool reversed_ = false;
   double first_stops_ = 0.0;  // first rung of the ladder
-  unsigned falling_ = 0;      // consecutive rungs below the best
+  unsigned falling_ = 0;      // consecutive rungs below the best and the previous rung
+  bool have_prev_ = false;
+  double prev_score_ = 0.0;   // score of the previous rung
   unsigned refines_ = 0;
   unsigned remeasures_ = 0;
   unsigned probes_ = 0;

@@ -42,9 +42,15 @@ class FakeCamera {
   double v(const ExposureGain& x) const {
     return (x.gain_db - limits_.gain_min_db) / (limits_.gain_max_db - limits_.gain_min_db);
   }
+  // A fraction of the pixels (a lamp, a window) lamp_ratio times brighter than the rest:
+  // the mean then saturates slowly, like an indoor HDR scene's (0: one uniform surface).
+  double lamp_fraction = 0.0;
+  double lamp_ratio = 50.0;
+
   double mean_of(const ExposureGain& x) const {
     const double light = brightness_scale * x.exposure_us * std::pow(10.0, x.gain_db / 20.0) / 20000.0;
-    return 255.0 * std::min(1.0, std::pow(std::max(0.0, light), 1.0 / 2.2));
+    auto code = [](double l) { return 255.0 * std::min(1.0, std::pow(std::max(0.0, l), 1.0 / 2.2)); };
+    return (1.0 - lamp_fraction) * code(light) + lamp_fraction * code(lamp_ratio * light);
   }
 
   FakeFrame next() {

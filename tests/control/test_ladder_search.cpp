@@ -1,0 +1,211 @@
+// LadderSearchController and its pieces (ExposureSplit, ScoreSpread, SceneWatch) on the
+// analytic FakeCamera.  The two failure shapes of issue 15 are reproduced here and the
+// same fixtures are shown to defeat the paper's Nelder-Mead search.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "control/exposure_split.hpp"
+#include "control/ladder_search_controller.hpp"
+#include "control/make_controller.hpp"
+#include "control/nelder_mead_controller.hpp"
+#include "control/scene_watch.hpp"
+#include "control/score_spread.hpp"
+#include "fake_camera.hpp"
+
+namespace nae {
+namespace {
+
+using test::FakeCamera;
+
+const ControlLimits kLimits{100.0, 33000.0, 0.0, 24.0};
+
+TEST(ExposureSplit, ExposureFirstThenGain) {
+  const ExposureSplit split(kLimits);
+  EXPECT_NEAR(split.exposure_cap_stops(), std::log2(330.0), 1e-12);
+  EXPECT_NEAR(split.max_stops(), std::log2(330.0) + 24.0 / (20.0 * std::log10(2.0)), 1e-9);
+  const ExposureGain low = split.split(2.0);
+  EXPECT_NEAR(low.exposure_us, 400.0, 1e-9);
+  EXPECT_DOUBLE_EQ(low.gain_db, 0.0);
+  const ExposureGain high = split.split(split.exposure_cap_stops() + 1.0);
+  EXPECT_DOUBLE_EQ(high.exposure_us, 33000.0);
+  EXPECT_NEAR(high.gain_db, 20.0 * std::log10(2.0), 1e-9);
+  // Round trip, and 1 ms / 24 dB has the total exposure of about 15.8 ms / 0 dB.
+  EXPECT_NEAR(split.stops_of(split.split(5.5)), 5.5, 1e-9);
+  EXPECT_NEAR(split.split(split.stops_of({1000.0, 24.0})).exposure_us, 1000.0 * std::pow(10.0, 24.0 / 20.0), 1e-6);
+  // Out of range and non-finite input clamps.
+  EXPECT_DOUBLE_EQ(split.stops_of({1e9, 100.0}), split.max_stops());
+  EXPECT_DOUBLE_EQ(split.stops_of({NAN, NAN}), 0.0);
+  EXPECT_DOUBLE_EQ(split.split(NAN).exposure_us, 100.0);
+}
+
+TEST(ExposureSplit, StopsToMeanThroughGamma) {
+  EXPECT_NEAR(stops_to_mean(55.0, 110.0), 2.2, 1e-12);
+  EXPECT_NEAR(stops_to_mean(110.0, 55.0), -2.2, 1e-12);
+  EXPECT_TRUE(std::isfinite(stops_to_mean(0.0, 110.0)));
+  EXPECT_TRUE(std::isfinite(stops_to_mean(NAN, 110.0)));
+}
+
+TEST(ScoreSpread, PriorUntilRepeatsThenPooled) {
+  ScoreSpread s(0.03, 2.0);
+  EXPECT_DOUBLE_EQ(s.sd(), 0.03);
+  // 20 degrees of freedom at sd 0.1 outweigh the prior's 2.
+  for (int i = 0; i < 10; ++i) s.add_group(3, 2.0 * 0.01);
+  EXPECT_NEAR(s.sd(), std::sqrt((20 * 0.01 + 2 * 0.0009) / 22.0), 1e-12);
+  EXPECT_NEAR(s.difference_sd(1, 1), s.sd() * std::sqrt(2.0), 1e-12);
+  s.add_group(1, 5.0);   // one sample: no information
+  s.add_group(2, NAN);   // ignored
+  EXPECT_NEAR(s.sd(), std::sqrt((20 * 0.01 + 2 * 0.0009) / 22.0), 1e-12);
+}
+
+TEST(SceneWatch, IgnoresNoiseFiresOnAMeanStep) {
+  SceneWatch w;
+  w.start();
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0.0, 0.05);
+  for (int i = 0; i < 300; ++i) ASSERT_FALSE(w.add(0.6 + g(rng), 110.0 + 2.0 * g(rng))) << i;
+  EXPECT_TRUE(w.has_reference());
+  int fired_after = -1;
+  for (int i = 0; i < 10 && fired_after < 0; ++i)
+    if (w.add(0.6 + g(rng), 160.0)) fired_after = i + 1;
+  EXPECT_GT(fired_after, 0);
+  EXPECT_LE(fired_after, 6);
+  EXPECT_NEAR(w.window_mean(), 160.0, 1e-9);
+}
+
+// Issue 15's desk scene, analytically, over the total exposure b (stops above 100 us /
+// 0 dB): a lamp keeps the frame usable at 200 us (b = 1), where the score has a small
+// local peak; it then falls with exposure (the masked noise estimate grows faster than
+// gradient and entropy) and stays low for 3 stops before it rises to the real optimum
+// near b = 6.3 (8 ms / 0 dB).  Gain costs score (noise), steeply near 24 dB as in the
+// issue's [-11.8, 0.68] range.  Frame-to-frame score noise 0.03 (issue: about 0.05 at
+// 320x240).
+double dip_score(double u, double v) {
+  const double b = u * std::log2(330.0) + v * 24.0 / (20.0 * std::log10(2.0));
+  const double local = 0.09 * std::exp(-std::pow((b - 1.0) / 0.8, 2.0));
+  const double peak = 0.19 * std::exp(-std::pow((b - 6.3) / 1.0, 2.0));
+  return 0.5 + local + peak - 12.0 * std::pow(v, 1.5);
+}
+constexpr double kDipBest = 0.69;  // at b = 6.3, 0 dB
+
+FakeCamera dip_camera(ExposureGain start) {
+  FakeCamera cam(kLimits, start, 2);
+  cam.objective = dip_score;
+  cam.noise = 0.03;
+  cam.lamp_fraction = 0.2;
+  return cam;
+}
+
+struct Held {
+  double score = 0.0;
+  long frames = -1;
+};
+
+Held run_to_hold(ExposureController& c, FakeCamera& cam) {
+  const test::RunResult r = test::run(c, cam, 200, kLimits);
+  Held h;
+  h.frames = r.frames_to_converge;
+  h.score = dip_score(cam.u(c.best()), cam.v(c.best()));
+  return h;
+}
+
+TEST(LadderSearch, CrossesTheLowExposureDipFrom200us) {
+  FakeCamera cam = dip_camera({200.0, 0.0});
+  LadderSearchController c(kLimits);
+  const Held h = run_to_hold(c, cam);
+  ASSERT_GT(h.frames, 0);
+  EXPECT_LE(h.frames, 30);
+  EXPECT_GT(h.score, kDipBest - 0.02) << "held " << c.best().exposure_us << " us " << c.best().gain_db << " dB";
+}
+
+TEST(LadderSearch, FindsThePeakFromMaximumGain) {
+  FakeCamera cam = dip_camera({1000.0, 24.0});
+  LadderSearchController c(kLimits);
+  const Held h = run_to_hold(c, cam);
+  ASSERT_GT(h.frames, 0);
+  EXPECT_LE(h.frames, 30);
+  EXPECT_GT(h.score, kDipBest - 0.02) << "held " << c.best().exposure_us << " us " << c.best().gain_db << " dB";
+}
+
+// The dip fixture is a real failure shape: the paper's search holds the start's local
+// peak (as in the issue: 13 evaluations near the start).  If this ever fails, Nelder-Mead
+// was improved and CrossesTheLowExposureDipFrom200us no longer discriminates.  (From
+// maximum gain Nelder-Mead finds this fixture's peak; its failure from 1 ms / 24 dB is
+// reproduced with the real metric in test_closed_loop.cpp.)
+TEST(LadderSearch, NelderMeadHoldsTheDipsLocalPeak) {
+  FakeCamera cam = dip_camera({200.0, 0.0});
+  NelderMeadController c(kLimits);
+  const Held h = run_to_hold(c, cam);
+  EXPECT_LT(h.score, kDipBest - 0.05) << "held " << c.best().exposure_us << " us " << c.best().gain_db << " dB";
+}
+
+TEST(LadderSearch, HoldsStill300FramesOnAStaticScene) {
+  FakeCamera cam = dip_camera({3000.0, 6.0});
+  LadderSearchController c(kLimits);
+  ASSERT_GT(test::run(c, cam, 200, kLimits).frames_to_converge, 0);
+  const test::RunResult after = test::run(c, cam, 300, kLimits, false);
+  EXPECT_EQ(after.commands, 0u);
+  EXPECT_EQ(c.state(), ControllerState::Converged);
+}
+
+TEST(LadderSearch, ReconvergesWithin30FramesAfterA4xIlluminationStep) {
+  FakeCamera cam(kLimits, {1000.0, 6.0}, 2);
+  cam.noise = 0.02;
+  // The optimum follows the light: best at a fixed total light (u shifts by log(4)/log(330)).
+  cam.objective = [&cam](double u, double v) {
+    const double shift = std::log(cam.brightness_scale) / std::log(330.0);
+    return 1.0 - std::pow((u + shift - 0.6) / 0.25, 2.0) - 3.0 * v;
+  };
+  LadderSearchController c(kLimits);
+  ASSERT_GT(test::run(c, cam, 200, kLimits).frames_to_converge, 0);
+  ASSERT_EQ(test::run(c, cam, 30, kLimits, false).commands, 0u);  // the hold's reference frames
+  const double before = cam.u(c.best());
+  cam.brightness_scale = 4.0;
+  const test::RunResult r = test::run(c, cam, 200, kLimits);
+  ASSERT_GT(r.frames_to_converge, 0);
+  EXPECT_LE(r.frames_to_converge, 30);
+  EXPECT_NEAR(cam.u(c.best()), before - std::log(4.0) / std::log(330.0), 0.06);
+}
+
+TEST(LadderSearch, NeverUsesStaleFramesAndStaysInTheBox) {
+  for (const unsigned delay : {1u, 2u, 4u}) {
+    FakeCamera cam(kLimits, {150.0, 20.0}, delay);
+    cam.noise = 0.02;
+    LadderSearchController c(kLimits);
+    const test::RunResult r = test::run(c, cam, 300, kLimits);
+    EXPECT_GT(r.frames_to_converge, 0) << delay;
+    EXPECT_EQ(r.stale_used, 0u) << delay;
+    EXPECT_FALSE(r.out_of_box) << delay;
+  }
+}
+
+TEST(LadderSearch, ResendsALostCommand) {
+  FakeCamera cam(kLimits, {150.0, 0.0}, 2);
+  cam.drop_commands = true;
+  LadderSearchParams p;
+  p.command_timeout_frames = 5;
+  LadderSearchController c(kLimits, p);
+  const test::RunResult r = test::run(c, cam, 40, kLimits);
+  EXPECT_GE(r.commands, 4u);  // the first probe, then a resend every 5 frames
+  EXPECT_EQ(c.state(), ControllerState::Searching);
+}
+
+TEST(LadderSearch, ValidatesParamsAndSelectsByName) {
+  LadderSearchParams p;
+  EXPECT_EQ(p.validate(), "");
+  p.rung_stops = 0.0;
+  EXPECT_NE(p.validate(), "");
+  p = {};
+  p.usable_mean_min = 200.0;
+  EXPECT_NE(p.validate(), "");
+  p = {};
+  p.watch.change_frames = 0;
+  EXPECT_NE(p.validate(), "");
+  ASSERT_NE(make_controller("ladder"), nullptr);
+  EXPECT_STREQ(make_controller("ladder")->name(), "ladder");
+  EXPECT_STREQ(make_controller("ladder-search")->name(), "ladder");
+  EXPECT_STREQ(make_controller("nelder-mead")->name(), make_controller("noise-aware")->name());
+}
+
+}  // namespace
+}  // namespace nae
