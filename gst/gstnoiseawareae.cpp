@@ -129,10 +129,16 @@ GType noise_method_get_type() {
 GType controller_get_type() {
   static GType type = 0;
   static const GEnumValue values[] = {
-      {static_cast<gint>(nae::gst::ControllerKind::NoiseAware),
-       "Nelder-Mead search maximising the metric (paper Algorithm 1)", "noise-aware"},
+      {static_cast<gint>(nae::gst::ControllerKind::NelderMead),
+       "Nelder-Mead search maximising the metric (paper Algorithm 1)", "nelder-mead"},
+      // Same value: the nick of earlier versions keeps working (reads give nelder-mead).
+      {static_cast<gint>(nae::gst::ControllerKind::NelderMead),
+       "Alias of nelder-mead", "noise-aware"},
       {static_cast<gint>(nae::gst::ControllerKind::MeanBrightness),
        "Classic AE baseline: drive the mean intensity to target-mean", "mean-brightness"},
+      {static_cast<gint>(nae::gst::ControllerKind::Ladder),
+       "Ladder over total exposure, then local refinement, maximising the metric (issue 15)",
+       "ladder"},
       {0, nullptr, nullptr}};
   if (g_once_init_enter(&type))
     g_once_init_leave(&type, g_enum_register_static("NaeController", values));

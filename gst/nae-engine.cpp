@@ -103,9 +103,12 @@ void Engine::update(const Settings& settings, std::uint64_t generation) {
   if (first || old.controller != s_.controller) {
     rebuild_controller();
   } else {
-    bad = s_.controller == ControllerKind::NoiseAware ? s_.nm.validate() : s_.mean.validate();
+    bad = s_.controller == ControllerKind::MeanBrightness ? s_.mean.validate()
+          : s_.controller == ControllerKind::Ladder       ? ladder_params(s_).validate()
+                                                          : s_.nm.validate();
     if (!bad.empty()) warn("controller parameters rejected, keeping the previous ones: " + bad);
     if (auto* nm = dynamic_cast<NelderMeadController*>(controller_.get())) nm->set_params(s_.nm);
+    if (auto* ls = dynamic_cast<LadderSearchController*>(controller_.get())) ls->set_params(ladder_params(s_));
     if (auto* mb = dynamic_cast<MeanBrightnessController*>(controller_.get()))
       mb->set_params(s_.mean);
     if (!same_limits(old.limits, s_.limits)) apply_limits();
@@ -121,13 +124,32 @@ void Engine::update(const Settings& settings, std::uint64_t generation) {
   }
 }
 
+LadderSearchParams ladder_params(const Settings& s) {
+  // The ladder shares the search properties whose meaning is the same for both searches.
+  LadderSearchParams p;
+  p.settle_frames = s.nm.settle_frames;
+  // The settle-frames attribution may tag frames of new values with the old id.
+  p.reuse_previous_frames = false;
+  p.probe_frames = s.nm.average_frames;
+  p.command_timeout_frames = s.nm.command_timeout_frames;
+  p.usable_mean_min = s.nm.usable_mean_min;
+  p.usable_mean_max = s.nm.usable_mean_max;
+  p.usable_target_mean = s.nm.usable_target_mean;
+  p.watch.change_mean = s.nm.scene_change_mean;
+  p.watch.change_score = s.nm.scene_change_score;
+  p.watch.change_frames = s.nm.scene_change_frames;
+  p.watch.reference_frames = s.nm.reference_frames;
+  return p;
+}
+
 void Engine::rebuild_controller() {
   // A new controller numbers its commands from 1 again: shift them past every
   // id already sent, so no frame of an old command can pass for a new one.
   id_offset_ = last_issued_id_;
-  controller_ = make_controller(
-      s_.controller == ControllerKind::MeanBrightness ? "mean-brightness" : "noise-aware",
-      s_.limits, s_.nm, s_.mean);
+  const char* name = s_.controller == ControllerKind::MeanBrightness ? "mean-brightness"
+                     : s_.controller == ControllerKind::Ladder       ? "ladder"
+                                                                     : "nelder-mead";
+  controller_ = make_controller(name, s_.limits, s_.nm, s_.mean, ladder_params(s_));
   apply_limits();
 }
 
@@ -493,6 +515,8 @@ GstStructure* Engine::event_structure(const char* name) const {
     at = controller_->best();
     if (auto* nm = dynamic_cast<const NelderMeadController*>(controller_.get()))
       score = nm->best_score();
+    if (auto* ls = dynamic_cast<const LadderSearchController*>(controller_.get()))
+      score = ls->best_score();
   }
   return gst_structure_new(
       name, "timestamp", G_TYPE_UINT64, static_cast<guint64>(last_pts_), "stream-time",

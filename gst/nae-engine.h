@@ -13,6 +13,7 @@
 
 #include "actuator.h"
 #include "control/controller.hpp"
+#include "control/ladder_search_controller.hpp"
 #include "control/mean_brightness_controller.hpp"
 #include "control/nelder_mead_controller.hpp"
 #include "metric/quality_metric.hpp"
@@ -21,12 +22,13 @@
 namespace nae::gst {
 
 enum class Mode { Analyze = 0, Control = 1 };
-enum class ControllerKind { NoiseAware = 0, MeanBrightness = 1 };
+// NelderMead keeps value 0 (the nick "noise-aware" of earlier versions is an alias of it).
+enum class ControllerKind { NelderMead = 0, MeanBrightness = 1, Ladder = 2 };
 
 // Everything set_property writes.  Copied whole by the streaming thread.
 struct Settings {
   Mode mode = Mode::Control;
-  ControllerKind controller = ControllerKind::NoiseAware;
+  ControllerKind controller = ControllerKind::NelderMead;
   std::string camera;
   ActuatorConfig actuator;
   ControlLimits limits;
@@ -45,6 +47,11 @@ struct Settings {
   NelderMeadParams nm;
   MeanBrightnessParams mean;
 };
+
+// The ladder search's parameters: the Nelder-Mead properties with the same meaning
+// (discard-frames, average-frames, command-timeout-frames, usable-mean-*, scene-change-*,
+// reference-frames); the rest keep LadderSearchParams' defaults.
+LadderSearchParams ladder_params(const Settings& s);
 
 // The read-only properties.
 struct Status {

@@ -68,6 +68,7 @@ void LadderSearchController::reset() {
   falling_ = refines_ = remeasures_ = probes_ = 0;
   camera_stops_ = -1.0;
   pending_any_ = true;
+  have_previous_ = false;
   pending_frames_ = 0;
   settle_left_ = 0;
   accum_ = Point{};
@@ -112,7 +113,21 @@ ControllerOutput LadderSearchController::step(const FrameMeasurement& frame, con
     pending_stops_ = split_.stops_of(applied.value);
     settle_left_ = 0;
   } else if (applied.command_id != pending_id_) {
-    // Stale: taken before the pending command landed.  Resend a command that got lost.
+    // Taken before the pending command landed: still at the previous probe, whose score it
+    // refines for free (and gives the spread a repeat).  Not the pending probe's frame.
+    if (params_.reuse_previous_frames && have_previous_ && applied.command_id == previous_id_ &&
+        state_ == ControllerState::Searching) {
+      if (Point* p = find(previous_stops_)) {
+        const double sc = frame_score(frame);
+        p->score_sum += sc;
+        p->score_sq += sc * sc;
+        p->mean_sum += clamp_mean(frame.mean);
+        p->valid = p->valid && frame.valid && std::isfinite(frame.score);
+        ++p->n;
+        update_spread();
+      }
+    }
+    // Resend a command that got lost.
     if (params_.command_timeout_frames > 0 && ++pending_frames_ >= params_.command_timeout_frames) {
       ControlCommand cmd;
       cmd.id = next_id_++;
@@ -218,6 +233,9 @@ void LadderSearchController::measure(double stops, ControllerOutput* out) {
   cmd.id = next_id_++;
   cmd.value = split_.split(stops);
   out->command = cmd;
+  have_previous_ = !pending_any_ && camera_stops_ >= 0.0;
+  previous_id_ = pending_id_;
+  previous_stops_ = camera_stops_;
   pending_id_ = cmd.id;
   pending_any_ = false;
   pending_frames_ = 0;

@@ -47,7 +47,7 @@ struct LadderSearchParams {
   // a descent only on frames darker than past_peak_mean_descending: near either end of the
   // range the score can first fall before it rises to the optimum (noise estimate growing
   // faster than gradient and entropy at low exposure; clipping hiding noise when bright).
-  double past_peak_mean_climbing = 90.0;
+  double past_peak_mean_climbing = 128.0;  // mid-grey: clipping begins to cost gradient and entropy
   double past_peak_mean_descending = 140.0;
   // One rung this far below the best (standard errors of the difference) ends the ladder.
   // Large, because with one frame per rung a dip of about 2 standard errors plus one
@@ -64,6 +64,13 @@ struct LadderSearchParams {
   double spread_prior_dof = 2.0;
   unsigned probe_frames = 1;      // frames averaged per probe
   unsigned settle_frames = 0;     // frames of a new command discarded after it is in effect
+  // Frames still tagged with the previous probe's command (the new one has not landed) are
+  // averaged into that probe's score: free repeats, and the spread estimate's data.  Only
+  // for sources that tag frames exactly (the simulator, sources reporting their controls);
+  // the element's settle-frames attribution may tag frames of the new values with the old
+  // id, so the element turns this off.  Such frames never set ControllerOutput::used_frame
+  // (which means: credited to the pending probe).
+  bool reuse_previous_frames = true;
   unsigned command_timeout_frames = 30;  // resend a lost command after this many frames (0: never)
   SceneWatchParams watch;
 
@@ -146,6 +153,9 @@ class LadderSearchController : public ExposureController {
 
   std::uint64_t next_id_ = 1;
   std::uint64_t pending_id_ = 0;
+  std::uint64_t previous_id_ = 0;  // the command before the pending one, and its probe
+  double previous_stops_ = -1.0;
+  bool have_previous_ = false;
   bool pending_any_ = true;  // no command in flight: take the applied values as they are
   double pending_stops_ = 0.0;
   unsigned pending_frames_ = 0;

@@ -249,6 +249,94 @@ TEST(ClosedLoop, ChelseaRidgeStartFromBench) {
                          << o.truth.best.value.gain_db << " dB";
 }
 
+// Issue 15's second failure shape with the real metric: from maximum gain (1 ms / 24 dB)
+// on camera.png (the nae-sim --bench scene seed 101, start seed 1) the paper's search
+// holds 33 ms / about 13 dB, gap about 55 % of the score range; the ladder search must
+// find the optimum (about 5 ms / 0 dB).  The Nelder-Mead half documents that the case
+// still discriminates.
+Outcome run_named(const std::string& controller, const Scene& scene, const SimParams& sp, const SweepGrid& grid) {
+  QualityMetric metric;
+  Outcome o;
+  CameraSimulator sim(scene, sp);
+  auto ctrl = make_controller(controller, sp.limits);
+  LoopOptions lo;
+  lo.frames = 200;
+  o.loop = run_closed_loop(sim, metric, *ctrl, lo);
+  const CameraSimulator probe(scene, sp);
+  o.truth = sweep_surface(probe, metric, grid);
+  o.held = score_point(probe, metric, o.loop.final_value, grid.seeds);
+  o.gap = (o.truth.best.score - o.held.score) / std::max(1e-9, o.truth.max_score - o.truth.min_score);
+  return o;
+}
+
+TEST(ClosedLoop, LadderFindsTheOptimumFromMaximumGain) {
+  SceneLoadOptions so;
+  so.width = 160;
+  so.height = 120;
+  so.brightness_e_per_us = 8.0;
+  const SceneLoadResult loaded = load_or_make_scene(std::string(NAE_TEST_DATA_DIR) + "/camera.png", so, 101);
+  ASSERT_TRUE(loaded.ok()) << loaded.error;
+  const SweepGrid grid{41, 9, 3};
+  const SimParams sp = sim_params({1000.0, 24.0}, mix_seed(101, 1));
+  const Outcome ladder = run_named("ladder", loaded.scene, sp, grid);
+  EXPECT_TRUE(ladder.loop.converged);
+  EXPECT_EQ(ladder.loop.stale_used, 0u);
+  EXPECT_LE(ladder.loop.frames_to_converge, 45);
+  EXPECT_LT(ladder.gap, 0.02) << "held " << ladder.loop.final_value.exposure_us << " us "
+                              << ladder.loop.final_value.gain_db << " dB, optimum " << ladder.truth.best.value.exposure_us
+                              << " us " << ladder.truth.best.value.gain_db << " dB";
+  const Outcome nm = run_named("nelder-mead", loaded.scene, sp, grid);
+  EXPECT_GT(nm.gap, 0.02) << "Nelder-Mead now finds this optimum: the case no longer discriminates";
+}
+
+TEST(ClosedLoop, LadderHoldsStill300StaticFrames) {
+  QualityMetric metric;
+  CameraSimulator sim(procedural(9, 6.0), sim_params({1000.0, 6.0}, 3));
+  LadderSearchController ctrl(sim.params().limits);
+  LoopOptions lo;
+  lo.frames = 100;
+  ASSERT_TRUE(run_closed_loop(sim, metric, ctrl, lo).converged);
+  const ExposureGain held = ctrl.best();
+  lo.frames = 300;
+  const LoopSummary after = run_closed_loop(sim, metric, ctrl, lo);
+  EXPECT_EQ(after.commands, 0u);
+  EXPECT_EQ(after.restarts, 0u);
+  EXPECT_EQ(ctrl.state(), ControllerState::Converged);
+  EXPECT_DOUBLE_EQ(after.last_applied.value.exposure_us, held.exposure_us);
+  EXPECT_DOUBLE_EQ(after.last_applied.value.gain_db, held.gain_db);
+}
+
+TEST(ClosedLoop, LadderReconvergesWithin30FramesAfter4xIlluminationStep) {
+  QualityMetric metric;
+  const Scene scene = procedural(10, 2.0);
+  CameraSimulator sim(scene, sim_params({1000.0, 6.0}, 4));
+  LadderSearchController ctrl(sim.params().limits);
+  LoopOptions lo;
+  lo.frames = 100;
+  ASSERT_TRUE(run_closed_loop(sim, metric, ctrl, lo).converged);
+  const ExposureGain before = ctrl.best();
+  sim.set_illumination(4.0);
+  long step_frame = -1, reconverged = -1;
+  long k = 0;
+  lo.frames = 100;
+  lo.on_frame = [&](const LoopFrame& f) {
+    if (f.output.restarted && step_frame < 0) step_frame = 0;
+    if (f.output.converged && step_frame >= 0 && reconverged < 0) reconverged = k + 1;
+    ++k;
+  };
+  const LoopSummary after = run_closed_loop(sim, metric, ctrl, lo);
+  EXPECT_GE(after.restarts, 1u);
+  EXPECT_EQ(after.stale_used, 0u);
+  ASSERT_GT(reconverged, 0) << "never reconverged";
+  EXPECT_LE(reconverged, 30) << "frames from the illumination step to convergence";
+  const ExposureGain now = ctrl.best();
+  EXPECT_LT(now.exposure_us * std::pow(10.0, now.gain_db / 20.0),
+            0.6 * before.exposure_us * std::pow(10.0, before.gain_db / 20.0));
+  const SweepResult truth = sweep_surface(sim, metric, kGrid);
+  const SweepPoint held = score_point(sim, metric, now, kGrid.seeds);
+  EXPECT_LT((truth.best.score - held.score) / (truth.max_score - truth.min_score), 0.02);
+}
+
 TEST(ClosedLoop, MeanBaselineReachesTargetMean) {
   QualityMetric metric;
   CameraSimulator sim(procedural(12, 2.0), sim_params({200.0, 0.0}, 6));
