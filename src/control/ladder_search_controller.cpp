@@ -33,6 +33,7 @@ std::string LadderSearchParams::validate() const {
   if (!pos(drop_sds) || !pos(tie_sds)) return "drop_sds and tie_sds must be > 0";
   if (!pos(min_refine_stops)) return "min_refine_stops must be > 0";
   if (max_probes < 2) return "max_probes must be >= 2";
+  if (falling_rungs < 1) return "falling_rungs must be >= 1";
   if (!pos(spread_prior_sd) || !pos(spread_prior_dof)) return "the spread prior must be > 0";
   if (probe_frames < 1 || probe_frames > 64) return "probe_frames must be in 1..64";
   return watch.validate();
@@ -311,7 +312,7 @@ bool LadderSearchController::ladder_done(const Point& last) const {
   if (direction_ < 0 && (last.stops <= kSameStops || last.mean() < params_.usable_mean_min)) return true;
   const Point& b = *best_point();
   if (past_best(last) && last.score() < b.score() - margin(last, b, params_.drop_sds)) return true;
-  return falling_ >= 2;
+  return falling_ >= params_.falling_rungs;
 }
 
 bool LadderSearchController::past_best(const Point& last) const {

@@ -11,7 +11,7 @@
 //     while the frame is too dark or bright to rank).  The image brightness thus moves
 //     monotonically.  The climb ends at the box edge, when the frame leaves the usable band,
 //     or once the score has clearly fallen past the best rung (by drop_sds standard errors
-//     on one rung, or by tie_sds below the best and the previous rung on two in a row) on a frame brighter (climbing) or darker
+//     on one rung, or by tie_sds below the best and the previous rung on falling_rungs) on a frame brighter (climbing) or darker
 //     (descending) than the best rung and than past_peak_mean_climbing (darker than
 //     past_peak_mean_descending): at low exposure the masked noise estimate can grow faster
 //     than gradient and entropy, so the score first falls with exposure (issue 15's desk
@@ -53,7 +53,11 @@ struct LadderSearchParams {
   // Large, because with one frame per rung a dip of about 2 standard errors plus one
   // frame's noise must not pass for the fall after the peak.
   double drop_sds = 4.0;
-  double tie_sds = 2.0;          // two rungs below by this much end it; closer points are ties
+  double tie_sds = 2.0;          // falling_rungs below by this much end it; closer points are ties
+  // Rungs in a row below the best and the previous rung (each by tie_sds) that end the
+  // ladder.  One: every further rung is a brightness overshoot on screen, and with two
+  // frames per rung (reuse_previous_frames) and the measured spread one is rarely noise.
+  unsigned falling_rungs = 1;
   unsigned refine_probes = 2;
   double min_refine_stops = 0.2;  // bisection stops when the step gets smaller
   unsigned max_remeasures = 4;
