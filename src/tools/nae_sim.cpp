@@ -281,7 +281,7 @@ int main(int argc, char** argv) {
   if (o.bench_scenes > 0 || !o.bench_files.empty()) {
     tools::BenchOptions b;
     b.scenes = o.bench_scenes;
-    b.starts = std::max(1u, o.bench_starts);
+    b.starts = o.bench_issue_starts ? o.bench_starts : std::max(1u, o.bench_starts);  // 0: fixed starts only
     b.files = o.bench_files;
     b.width = o.width;
     b.height = o.height;

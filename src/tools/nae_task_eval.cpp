@@ -69,7 +69,7 @@ void usage(std::FILE* f) {
       "  --metric A,B,...        metrics (default: noise-aware, gradient, gradient-entropy,\n"
       "                          noise-aware-robust, mean, shim2014, zhang2017, kim2018)\n"
       "  --closed-loop           run the controllers instead of selecting from the sweep\n"
-      "  --controller A,B,...    closed loop: nm:METRIC, mean-ae, ga:METRIC\n"
+      "  --controller A,B,...    closed loop: nm:METRIC, ladder:METRIC, mean-ae, ga:METRIC\n"
       "                          (default nm:noise-aware,mean-ae,nm:shim2014,nm:zhang2017,ga:zhang2017)\n"
       "  --starts N --frames N   closed loop: random starts per case (2), frames per run (150)\n"
       "  --black-level DN --black-residual DN   ADC pedestal and what the ISP leaves (0 0)\n"
@@ -234,6 +234,7 @@ std::unique_ptr<ExposureController> make_named_controller(const std::string& nam
     return make_controller("noise-aware", limits, nm);
   }
   if (kind == "mean-ae") return make_controller("mean", limits);
+  if (kind == "ladder") return make_controller("ladder", limits);  // issue 15
   if (kind == "ga") return std::make_unique<GradientAscentController>(limits);
   return nullptr;
 }

@@ -66,9 +66,9 @@ void check_value(const nae::ExposureGain& v, const nae::ControlLimits& raw, cons
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   FuzzedDataProvider in(data, size);
   nae::ControlLimits limits = pick_limits(in);
-  const bool noise_aware = in.ConsumeBool();
+  static const char* const kNames[] = {"noise-aware", "mean", "ladder"};
   std::unique_ptr<nae::ExposureController> ctrl =
-      nae::make_controller(noise_aware ? "noise-aware" : "mean", limits);
+      nae::make_controller(kNames[in.ConsumeIntegralInRange<int>(0, 2)], limits);
   require(ctrl != nullptr, "make_controller");
 
   nae::AppliedControls applied;
