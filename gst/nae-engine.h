@@ -28,7 +28,7 @@ enum class ControllerKind { NelderMead = 0, MeanBrightness = 1, Ladder = 2 };
 // Everything set_property writes.  Copied whole by the streaming thread.
 struct Settings {
   Mode mode = Mode::Control;
-  ControllerKind controller = ControllerKind::NelderMead;
+  ControllerKind controller = ControllerKind::Ladder;  // issue 15: beats NM on the bench (docs/benchmarks.md)
   std::string camera;
   ActuatorConfig actuator;
   ControlLimits limits;
