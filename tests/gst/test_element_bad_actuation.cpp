@@ -376,9 +376,11 @@ TEST_F(BadActuation, V4l2DeviceWorksWhenItsIoctlsDo) {
   EXPECT_EQ(dev->value(V4L2_CID_AUTOGAIN), 0);
 }
 
+// Nelder-Mead: its search sends more than 12 commands and is still searching at frame 40,
+// so the failure lands mid-search (the ladder default converges in about 7).
 TEST_F(BadActuation, V4l2SetFailingMidStreamWarnsOnce) {
   parse("naefakev4l2src name=cam num-buffers=" + std::to_string(kFrames) +
-        " ! noiseawareae name=ae interval=0 ! fakesink sync=false");
+        " ! noiseawareae name=ae interval=0 controller=nelder-mead ! fakesink sync=false");
   ASSERT_TRUE(set_state(GST_STATE_PAUSED));  // the device is open from here
   nae_test::FakeV4l2* dev = fake("cam");
   ASSERT_NE(dev, nullptr);
@@ -393,9 +395,11 @@ TEST_F(BadActuation, V4l2SetFailingMidStreamWarnsOnce) {
   for (auto* s : c.named("noiseawareae")) EXPECT_TRUE(nae_test::finite_message(s));
 }
 
+// Nelder-Mead: its search sends more than 12 commands and is still searching at frame 40,
+// so the failure lands mid-search (the ladder default converges in about 7).
 TEST_F(BadActuation, V4l2ControlsVanishingMidStreamWarnOnce) {
   parse("naefakev4l2src name=cam num-buffers=" + std::to_string(kFrames) +
-        " ! noiseawareae name=ae interval=0 ! fakesink sync=false");
+        " ! noiseawareae name=ae interval=0 controller=nelder-mead ! fakesink sync=false");
   GstElement* cam = by_name("cam");
   GstPad* pad = gst_element_get_static_pad(cam, "src");
   gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, remove_controls_at_40, nullptr, nullptr);
