@@ -31,7 +31,7 @@ struct ControllerOutput {
   unsigned evaluations = 0;  // trial points scored in the current search
   bool converged = false;    // this step ended a search
   bool restarted = false;    // this step started a new search (scene change)
-  bool used_frame = false;   // the frame was attributed to a trial point
+  bool used_frame = false;   // the frame was attributed to the pending trial point (or the hold)
 };
 
 class ExposureController {

@@ -190,6 +190,29 @@ TEST(LadderSearch, ResendsALostCommand) {
   EXPECT_EQ(c.state(), ControllerState::Searching);
 }
 
+TEST(LadderSearch, DegenerateBoxAndBadFramesNeverLeaveTheBox) {
+  const ControlLimits flat{1000.0, 1000.0, 6.0, 6.0};
+  LadderSearchController c(flat);
+  AppliedControls a;
+  a.value = {1000.0, 6.0};
+  for (int k = 0; k < 100; ++k) {
+    FrameMeasurement m;
+    m.score = k % 3 == 0 ? NAN : 0.5;
+    m.mean = k % 5 == 0 ? INFINITY : 100.0;
+    m.valid = k % 7 != 0;
+    const ControllerOutput out = c.step(m, a);
+    if (out.command) {
+      EXPECT_DOUBLE_EQ(out.command->value.exposure_us, 1000.0);
+      EXPECT_DOUBLE_EQ(out.command->value.gain_db, 6.0);
+      a.value = out.command->value;
+      a.command_id = out.command->id;
+    }
+  }
+  EXPECT_TRUE(std::isfinite(c.best().exposure_us));
+  EXPECT_TRUE(std::isfinite(c.best_score()));
+  EXPECT_TRUE(std::isfinite(c.score_spread()));
+}
+
 TEST(LadderSearch, ValidatesParamsAndSelectsByName) {
   LadderSearchParams p;
   EXPECT_EQ(p.validate(), "");
