@@ -388,9 +388,9 @@ void LadderSearchController::remeasure_or_hold(ControllerOutput* out) {
 }
 
 void LadderSearchController::hold(ControllerOutput* out) {
-  const Point& b = *best_point();
-  held_stops_ = b.stops;
-  held_score_ = b.score();
+  const Point* b = best_point();  // never null here (a probe was measured); guarded anyway
+  held_stops_ = b ? b->stops : std::max(0.0, camera_stops_);
+  held_score_ = b ? b->score() : 0.0;
   state_ = ControllerState::Converged;
   phase_ = Phase::Hold;
   out->converged = true;
