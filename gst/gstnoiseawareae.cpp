@@ -68,6 +68,7 @@ enum {
   PROP_EVALUATIONS,
   PROP_ACTUATOR,
   PROP_NOISE_METHOD,
+  PROP_HOLD_INTERVAL,
   PROP_TABLE_BASE = 100,  // then one id per entry of nae::gst::param_table()
 };
 
@@ -234,6 +235,7 @@ void set_property(GObject* object, guint id, const GValue* value, GParamSpec* ps
     case PROP_ROI_WIDTH: s.roi.width = g_value_get_uint(value); break;
     case PROP_ROI_HEIGHT: s.roi.height = g_value_get_uint(value); break;
     case PROP_DOWNSCALE: s.downscale = g_value_get_uint(value); break;
+    case PROP_HOLD_INTERVAL: s.hold_interval = g_value_get_uint(value); break;
     case PROP_POST_MESSAGES: s.post_messages = g_value_get_boolean(value); break;
     case PROP_INTERVAL: s.interval_ns = g_value_get_uint64(value); break;
     default:
@@ -285,6 +287,7 @@ void get_property(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_ROI_WIDTH: g_value_set_uint(value, s.roi.width); break;
     case PROP_ROI_HEIGHT: g_value_set_uint(value, s.roi.height); break;
     case PROP_DOWNSCALE: g_value_set_uint(value, s.downscale); break;
+    case PROP_HOLD_INTERVAL: g_value_set_uint(value, s.hold_interval); break;
     case PROP_POST_MESSAGES: g_value_set_boolean(value, s.post_messages); break;
     case PROP_INTERVAL: g_value_set_uint64(value, s.interval_ns); break;
     case PROP_CURRENT_EXPOSURE: g_value_set_double(value, st.exposure_us); break;
@@ -534,6 +537,11 @@ static void gst_noise_aware_ae_class_init(GstNoiseAwareAeClass* klass) {
                "Analyse every n-th pixel of every n-th row (subsampling, no averaging: per-pixel "
                "noise statistics are kept)",
                1, 64, d.downscale, kMutable);
+  install_uint(gobject_class, PROP_HOLD_INTERVAL, "hold-interval", "Hold interval",
+               "While converged, run the full metric on every n-th frame only and watch the "
+               "frames in between with a subsampled mean/histogram summary (a summary that "
+               "moves brings the full metric back at once); 1: full metric on every frame",
+               1, 1000, d.hold_interval, kMutable);
   g_object_class_install_property(
       gobject_class, PROP_POST_MESSAGES,
       g_param_spec_boolean("post-messages", "Post messages",

@@ -111,6 +111,11 @@ void Engine::update(const Settings& settings, std::uint64_t generation) {
     if (!same_limits(old.limits, s_.limits)) apply_limits();
   }
 
+  const SceneWatchParams w = watch_params(), cur = watch_.params();
+  if (first || w.full_interval != cur.full_interval || w.warmup_frames != cur.warmup_frames ||
+      w.reference_frames != cur.reference_frames || w.calm_frames != cur.calm_frames)
+    watch_.set_params(w);
+
   // A different source description: find and classify the source again.
   if (!first && (old.camera != s_.camera || old.actuator != s_.actuator ||
                  (old.mode != s_.mode && s_.mode == Mode::Control && !actuator_))) {
@@ -371,26 +376,40 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
     return;
   }
 
+  bool known = false, settling = false;
+  const AppliedControls applied = attribute(frame->buffer, &known, &settling);
+  const bool controlling = control && actuator_ && prepared_ && !degraded_ && controller_;
+  // Holding: converged, and the hold command confirmed for this frame.
+  const bool holding = controlling && controller_->state() == ControllerState::Converged &&
+                       !settling && !have_pending_;
+
   const auto t0 = std::chrono::steady_clock::now();
-  MetricResult r = planes.rgb ? metric_.evaluate_rgb(planes.r, planes.g, planes.b)
-                              : metric_.evaluate(planes.luma);
+  const bool full = need_full_metric(planes, holding);
+  MetricResult r = last_;
+  if (full) {
+    r = planes.rgb ? metric_.evaluate_rgb(planes.r, planes.g, planes.b)
+                   : metric_.evaluate(planes.luma);
+    // The core promises finite values; a frame that breaks that is not scored.
+    for (double* v : {&r.gradient, &r.entropy, &r.noise, &r.score, &r.mean}) {
+      if (!std::isfinite(*v)) {
+        *v = 0.0;
+        r.valid = false;
+      }
+    }
+    metric_frame_ = frames_;
+  }
   const auto t1 = std::chrono::steady_clock::now();
   last_analysis_ns_ = static_cast<std::uint64_t>(
       std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count());
-  // The core promises finite values; a frame that breaks that is not scored.
-  for (double* v : {&r.gradient, &r.entropy, &r.noise, &r.score, &r.mean}) {
-    if (!std::isfinite(*v)) {
-      *v = 0.0;
-      r.valid = false;
-    }
-  }
-
-  bool known = false, settling = false;
-  const AppliedControls applied = attribute(frame->buffer, &known, &settling);
+  last_full_ = full;
 
   ControllerOutput out;
-  const bool controlling = control && actuator_ && prepared_ && !degraded_ && controller_;
-  if (controlling) {
+  if (controlling && !full) {
+    // Summary-only frame of the hold: nothing new for the controller.
+    check_source_range();
+    out.state = controller_->state();
+    out.evaluations = last_out_.evaluations;
+  } else if (controlling) {
     check_source_range();
     AppliedControls local = applied;  // in this controller's id space
     local.command_id = applied.command_id > id_offset_ ? applied.command_id - id_offset_ : 0;
@@ -466,6 +485,29 @@ const char* Engine::state_name() const {
   return to_string(last_out_.state);
 }
 
+SceneWatchParams Engine::watch_params() const {
+  SceneWatchParams w;
+  w.full_interval = std::max(1u, s_.hold_interval);
+  // The noise-aware controller takes its reference from the first
+  // reference-frames frames of the hold, then needs a full window.
+  w.warmup_frames = s_.controller == ControllerKind::NoiseAware
+                        ? s_.nm.reference_frames + s_.nm.scene_change_frames
+                        : w.reference_frames;
+  w.calm_frames = s_.nm.scene_change_frames;
+  return w;
+}
+
+bool Engine::need_full_metric(const FramePlanes& planes, bool holding) {
+  summary_ = FrameSummary{};
+  if (!holding || s_.hold_interval <= 1) {
+    watch_.reset();
+    return true;
+  }
+  const ImageView& plane = planes.rgb ? planes.g : planes.luma;
+  summary_ = summarize(plane, summary_step(plane.width, plane.height));
+  return watch_.observe(summary_);
+}
+
 GstStructure* Engine::frame_structure(const MetricResult& r) const {
   return gst_structure_new(
       "noiseawareae", "timestamp", G_TYPE_UINT64, static_cast<guint64>(last_pts_), "stream-time",
@@ -482,7 +524,10 @@ GstStructure* Engine::frame_structure(const MetricResult& r) const {
       last_settling_ ? TRUE : FALSE, "command-id", G_TYPE_UINT64,
       static_cast<guint64>(last_applied_.command_id), "frame", G_TYPE_UINT64,
       static_cast<guint64>(frames_), "width", G_TYPE_UINT, last_width_, "height", G_TYPE_UINT,
-      last_height_, nullptr);
+      last_height_, "measured", G_TYPE_STRING, last_full_ ? "full" : "summary", "metric-frame",
+      G_TYPE_UINT64, static_cast<guint64>(metric_frame_), "watch-mean", G_TYPE_DOUBLE,
+      summary_.step > 0 ? finite(summary_.mean) : 0.0, "watch-step", G_TYPE_UINT,
+      static_cast<guint>(summary_.step), nullptr);
 }
 
 GstStructure* Engine::event_structure(const char* name) const {

@@ -16,6 +16,7 @@
 #include "control/mean_brightness_controller.hpp"
 #include "control/nelder_mead_controller.hpp"
 #include "metric/quality_metric.hpp"
+#include "metric/scene_watch.hpp"
 #include "nae-frame.h"
 
 namespace nae::gst {
@@ -44,6 +45,9 @@ struct Settings {
   std::uint64_t metric_serial = 0;
   NelderMeadParams nm;
   MeanBrightnessParams mean;
+  // Hold state (issue 17): full metric on every n-th frame while converged,
+  // a subsampled summary in between (1: every frame, as before).
+  unsigned hold_interval = 8;
 };
 
 // The read-only properties.
@@ -105,6 +109,9 @@ class Engine {
   void warn(const std::string& text, const std::string& key);
   // Controls in effect for this buffer; *settling: a command is in flight and unconfirmed.
   AppliedControls attribute(GstBuffer* buffer, bool* known, bool* settling);
+  // Hold state: summary of this frame and whether the full metric must run on it.
+  bool need_full_metric(const FramePlanes& planes, bool holding);
+  SceneWatchParams watch_params() const;
   GstStructure* frame_structure(const MetricResult& r) const;
   GstStructure* event_structure(const char* name) const;
   void fill_status(Status* status) const;
@@ -117,6 +124,10 @@ class Engine {
   double frame_interval_us_ = 0.0;
 
   QualityMetric metric_;
+  SceneWatch watch_;
+  FrameSummary summary_;              // of the last frame (step 0: none taken)
+  bool last_full_ = true;             // the last frame ran the full metric
+  std::uint64_t metric_frame_ = 0;    // frame number the metric values in last_ come from
   std::unique_ptr<ExposureController> controller_;
   std::unique_ptr<Actuator> actuator_;
   bool classified_ = false;    // tried to find the source

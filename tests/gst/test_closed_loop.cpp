@@ -26,7 +26,11 @@ struct FrameMsg {
   double exposure_us = 0.0;
   double gain_db = 0.0;
   double score = 0.0;
+  double gradient = 0.0, entropy = 0.0, noise = 0.0, mean = 0.0;
   std::string state;
+  std::string measured;  // "full" or "summary" (hold state)
+  guint64 frame = 0, metric_frame = 0;
+  guint watch_step = 0;
 };
 
 struct LoopRun {
@@ -71,14 +75,14 @@ GstPadProbeReturn illumination_probe(GstPad*, GstPadProbeInfo* info, gpointer us
 }
 
 LoopRun run_loop(double start_exposure_us, double start_gain_db, guint64 seed, int frames,
-                 const IlluminationStep* step_in = nullptr) {
+                 const IlluminationStep* step_in = nullptr, const std::string& props = "") {
   LoopRun run;
   const std::string desc =
       "camsimsrc name=cam is-live=false num-buffers=" + std::to_string(frames) +
       " exposure-time=" + std::to_string(start_exposure_us) + " gain=" + std::to_string(start_gain_db) +
       " seed=" + std::to_string(seed) + " ! video/x-raw,format=GRAY8,width=" + std::to_string(kWidth) +
       ",height=" + std::to_string(kHeight) + ",framerate=" + std::to_string(kFps) +
-      "/1 ! noiseawareae name=ae interval=0 ! fakesink name=sink sync=false";
+      "/1 ! noiseawareae name=ae interval=0 " + props + " ! fakesink name=sink sync=false";
   GError* err = nullptr;
   GstElement* pipeline = gst_parse_launch(desc.c_str(), &err);
   if (pipeline == nullptr || err != nullptr) {
@@ -126,6 +130,14 @@ LoopRun run_loop(double start_exposure_us, double start_gain_db, guint64 seed, i
           gst_structure_get_double(s, "gain", &f.gain_db);
           gst_structure_get_double(s, "score", &f.score);
           if (const gchar* st = gst_structure_get_string(s, "state")) f.state = st;
+          if (const gchar* m = gst_structure_get_string(s, "measured")) f.measured = m;
+          gst_structure_get_double(s, "gradient", &f.gradient);
+          gst_structure_get_double(s, "entropy", &f.entropy);
+          gst_structure_get_double(s, "noise", &f.noise);
+          gst_structure_get_double(s, "mean", &f.mean);
+          gst_structure_get_uint64(s, "frame", &f.frame);
+          gst_structure_get_uint64(s, "metric-frame", &f.metric_frame);
+          gst_structure_get_uint(s, "watch-step", &f.watch_step);
           run.frames.push_back(f);
         } else {
           run.events.emplace_back(gst_structure_get_name(s));
@@ -278,6 +290,71 @@ TEST(ClosedLoopSceneChange, RestartsAndReconvergesAfterIlluminationStep) {
               sweep.best.value.gain_db, sweep.best.score,
               100.0 * (sweep.best.score - final_point.score) / range);
   EXPECT_GE(final_point.score, sweep.best.score - 0.02 * range);
+}
+
+// Frames from the first frame in the new light to the first restart after it,
+// both counted (the restart is posted before its frame's message, so with
+// event_frames[i] messages before it the restart came on frame event_frames[i] + 1;
+// the first frame in the new light is buffer offset after_frame + 1, frame after_frame + 2).
+std::size_t frames_to_restart(const LoopRun& run, guint64 after_frame) {
+  for (std::size_t i = 0; i < run.events.size(); ++i)
+    if (run.events[i] == "noiseawareae-restarted" && run.event_frames[i] > after_frame)
+      return run.event_frames[i] - after_frame;
+  return 0;
+}
+
+// Issue 17: the cheap hold state skips the metric on most holding frames, says so
+// in the messages, and still notices a 4x light step on the same frame as the
+// full metric on every frame does.
+TEST(ClosedLoopHoldState, SummaryFramesAreLabelledAndTheStepIsNoticedAsFast) {
+  gst_init(nullptr, nullptr);
+  IlluminationStep step;
+  step.after_frame = 150;
+  step.illumination = 4.0;
+  const LoopRun every = run_loop(150.0, 20.0, 1, 200, &step, "hold-interval=1");
+  const LoopRun cheap = run_loop(150.0, 20.0, 1, 200, &step);  // default hold-interval
+  ASSERT_EQ(every.error, "");
+  ASSERT_EQ(cheap.error, "");
+  ASSERT_GT(cheap.frames.size(), 190u);
+
+  std::size_t summaries = 0, held = 0;
+  for (std::size_t i = 0; i < cheap.frames.size(); ++i) {
+    const FrameMsg& f = cheap.frames[i];
+    ASSERT_EQ(f.frame, i + 1);
+    if (f.measured == "full") {
+      EXPECT_EQ(f.metric_frame, f.frame);
+      continue;
+    }
+    ASSERT_EQ(f.measured, "summary") << i;
+    ++summaries;
+    EXPECT_EQ(f.state, "converged");
+    EXPECT_GT(f.watch_step, 0u);
+    // Carried over, and said to be: the values are those of frame metric-frame.
+    ASSERT_GE(f.metric_frame, 1u);
+    ASSERT_LT(f.metric_frame, f.frame);
+    const FrameMsg& from = cheap.frames[f.metric_frame - 1];
+    EXPECT_EQ(from.measured, "full");
+    EXPECT_EQ(f.score, from.score);
+    EXPECT_EQ(f.gradient, from.gradient);
+    EXPECT_EQ(f.entropy, from.entropy);
+    EXPECT_EQ(f.noise, from.noise);
+    EXPECT_EQ(f.mean, from.mean);
+  }
+  for (std::size_t i = 0; i < 150; ++i) held += cheap.frames[i].state == "converged" ? 1 : 0;
+  ASSERT_GT(held, 40u) << "the loop must hold well before the step";
+  EXPECT_GT(summaries, held / 2) << "most holding frames should skip the metric";
+  for (const FrameMsg& f : every.frames) {
+    EXPECT_EQ(f.measured, "full");
+    EXPECT_EQ(f.watch_step, 0u);
+  }
+
+  const std::size_t every_frames = frames_to_restart(every, step.after_frame);
+  const std::size_t cheap_frames = frames_to_restart(cheap, step.after_frame);
+  std::printf("4x light step to restarted: %zu frames (hold-interval=1), %zu frames (default)\n",
+              every_frames, cheap_frames);
+  ASSERT_GT(every_frames, 0u);
+  ASSERT_GT(cheap_frames, 0u);
+  EXPECT_LE(cheap_frames, every_frames);
 }
 
 INSTANTIATE_TEST_SUITE_P(Starts, ClosedLoop,
