@@ -13,21 +13,33 @@ nae_inc = include_directories('src')
 
 # Debian's split libopencv-*-dev packages ship no opencv4.pc, so find the
 # libraries directly; the meta package (which has the .pc) is 1.4 GB.
+# -Dopencv=disabled (the aarch64 cross tree, scripts/test-arm): the core, the
+# simulator with procedural scenes only, and the suites that need no scene file.
+opencv_opt = get_option('opencv')
 opencv_incdir = '/usr/include/opencv4'
-opencv_dep = declare_dependency(
+have_opencv = not opencv_opt.disabled()
+opencv_libs = []
+foreach name : ['opencv_core', 'opencv_imgproc', 'opencv_imgcodecs']
+  if have_opencv
+    lib = cpp.find_library(name, required: opencv_opt)
+    have_opencv = lib.found()
+    opencv_libs += lib
+  endif
+endforeach
+opencv_dep = have_opencv ? declare_dependency(
   include_directories: include_directories(opencv_incdir, is_system: true),
-  dependencies: [
-    cpp.find_library('opencv_core'),
-    cpp.find_library('opencv_imgproc'),
-    cpp.find_library('opencv_imgcodecs'),
-  ])
-opencv_features_dep = declare_dependency(
-  dependencies: [
-    opencv_dep,
+  dependencies: opencv_libs) : declare_dependency()
+have_opencv_features = have_opencv
+opencv_feature_libs = []
+foreach name : ['opencv_features2d', 'opencv_calib3d']
+  if have_opencv_features
     # ORB + brute-force matching and the LMedS homography of nae-task-eval (issue 8).
-    cpp.find_library('opencv_features2d'),
-    cpp.find_library('opencv_calib3d'),
-  ])
+    lib = cpp.find_library(name, required: opencv_opt)
+    have_opencv_features = lib.found()
+    opencv_feature_libs += lib
+  endif
+endforeach
+opencv_features_dep = declare_dependency(dependencies: [opencv_dep] + opencv_feature_libs)
 
 thread_dep = dependency('threads')
 

@@ -14,17 +14,20 @@ nae_sim_sources = []
 subdir('sim')
 nae_sim_lib = static_library('nae_sim', nae_sim_sources,
   include_directories: nae_inc,
+  cpp_args: have_opencv ? ['-DNAE_HAVE_OPENCV=1'] : [],
   dependencies: [opencv_dep],
   pic: true)
 nae_sim_dep = declare_dependency(link_with: nae_sim_lib, include_directories: nae_inc,
   dependencies: [nae_core_dep, opencv_dep])
 
 # Task-level check (issue 8): second view under a known homography + ORB matching.
-nae_task_lib = static_library('nae_task', files('sim/two_view.cpp'),
-  include_directories: nae_inc,
-  dependencies: [opencv_features_dep],
-  pic: true)
-nae_task_dep = declare_dependency(link_with: nae_task_lib, include_directories: nae_inc,
-  dependencies: [nae_sim_dep, opencv_features_dep])
+if have_opencv_features
+  nae_task_lib = static_library('nae_task', files('sim/two_view.cpp'),
+    include_directories: nae_inc,
+    dependencies: [opencv_features_dep],
+    pic: true)
+  nae_task_dep = declare_dependency(link_with: nae_task_lib, include_directories: nae_inc,
+    dependencies: [nae_sim_dep, opencv_features_dep])
+endif
 
 subdir('tools')

@@ -546,6 +546,9 @@ void count_bracket_row(const std::uint16_t* __restrict keys, int n, KeyBracket& 
   for (std::size_t j = 0; j < m; ++j) ++kb.bins[sel[j] - lo - 1];
 }
 
+#if defined(NAE_HAVE_AVX2_KERNELS)
+// Helpers of the fused x86 row kernels only (elsewhere, e.g. aarch64, the scalar
+// path runs and these would be unused).
 // The fused row of sobel_bracket_row_avx512 for the columns [i0, iw) that a
 // narrower kernel leaves, in scalar code (AVX2 has no masked byte loads).
 void sobel_bracket_tail(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c,
@@ -590,6 +593,7 @@ void bin_selected(const std::uint16_t* out_k, const std::uint16_t* out_v, std::s
     }
   }
 }
+#endif  // NAE_HAVE_AVX2_KERNELS (helpers)
 
 #if defined(NAE_HAVE_AVX2_KERNELS)
 // sobel_bracket_row_avx512 in 16 columns per step; the pshufb table left-packs

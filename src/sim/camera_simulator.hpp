@@ -106,6 +106,10 @@ struct SceneLoadResult {
 // Never throws; on failure `error` says why.
 SceneLoadResult load_scene(const std::string& path, const SceneLoadOptions& options);
 
+// False in a build without OpenCV (-Dopencv=disabled): load_scene() then always
+// fails with a message saying so, and only procedural scenes exist.
+bool scene_files_supported();
+
 // Empty path: procedural scene of options' size/channels/brightness with `seed`;
 // otherwise load_scene().
 SceneLoadResult load_or_make_scene(const std::string& path, const SceneLoadOptions& options,

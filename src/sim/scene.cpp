@@ -5,9 +5,11 @@
 #include <cstdlib>
 #include <exception>
 
+#if defined(NAE_HAVE_OPENCV)
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#endif
 
 #include "sim/camera_simulator.hpp"
 #include "sim/random.hpp"
@@ -16,7 +18,7 @@ namespace nae::sim {
 
 namespace {
 
-double srgb_decode(double v) {
+[[maybe_unused]] double srgb_decode(double v) {  // unused without OpenCV
   return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
 }
 
@@ -181,6 +183,11 @@ SceneLoadResult load_scene(const std::string& path, const SceneLoadOptions& opt)
     result.error = "cannot open scene '" + path + "' (missing or unreadable file)";
     return result;
   }
+#if !defined(NAE_HAVE_OPENCV)
+  result.error = "cannot read scene '" + path + "': built without OpenCV (-Dopencv=disabled), "
+                 "only procedural scenes";
+  return result;
+#else
   // OpenCV reads this when the EXR codec is first used; do not override a user's choice.
   setenv("OPENCV_IO_ENABLE_OPENEXR", "1", 0);
   cv::Mat img;
@@ -264,6 +271,15 @@ SceneLoadResult load_scene(const std::string& path, const SceneLoadOptions& opt)
     }
   }
   return result;
+#endif
+}
+
+bool scene_files_supported() {
+#if defined(NAE_HAVE_OPENCV)
+  return true;
+#else
+  return false;
+#endif
 }
 
 SceneLoadResult load_or_make_scene(const std::string& path, const SceneLoadOptions& options,

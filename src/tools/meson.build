@@ -14,12 +14,15 @@ executable('nae-sim', 'nae_sim.cpp', 'nae_sim_bench.cpp',
   dependencies: [nae_sim_dep])
 
 # nae-score (A): score image files with the metric (OpenCV only for decoding).
-nae_score_exe = executable('nae-score', 'nae_score.cpp',
-  dependencies: [nae_core_dep, opencv_dep], install: true)
+# These read image files with OpenCV: not built with -Dopencv=disabled.
+if have_opencv
+  nae_score_exe = executable('nae-score', 'nae_score.cpp',
+    dependencies: [nae_core_dep, opencv_dep], install: true)
 
-# nae-noise-eval (A): the paper's Table III on real photos, masked vs whole-image Immerkaer.
-nae_noise_eval_exe = executable('nae-noise-eval', 'nae_noise_eval.cpp',
-  dependencies: [nae_core_dep, opencv_dep], install: true)
+  # nae-noise-eval (A): the paper's Table III on real photos, masked vs whole-image Immerkaer.
+  nae_noise_eval_exe = executable('nae-noise-eval', 'nae_noise_eval.cpp',
+    dependencies: [nae_core_dep, opencv_dep], install: true)
+endif
 
 # nae-bench (A): Google Benchmark timings of the metric terms and a memory-read floor.
 nae_bench_benchmark_dep = dependency('benchmark', required: get_option('benchmarks'))
@@ -30,8 +33,10 @@ endif
 
 # nae-eval (E): score an exposure x gain sweep (dataset directory or simulated) with every
 # metric and baseline; prints each metric's selection, writes CSV + PNG surfaces.
-nae_eval_exe = executable('nae-eval', 'nae_eval.cpp',
-  dependencies: [nae_sim_dep], install: true)
+if have_opencv
+  nae_eval_exe = executable('nae-eval', 'nae_eval.cpp',
+    dependencies: [nae_sim_dep], install: true)
+endif
 
 # nae-robust-eval (F, issue 9): optimum of noise-aware / gradient / noise-aware-robust per
 # scene brightness and the fraction of pixels within 1 DN of the noiseless render there.
@@ -40,5 +45,7 @@ executable('nae-robust-eval', 'nae_robust_eval.cpp',
 
 # nae-task-eval (issue 8): ORB task-level check (paper Table II) of the frame each metric
 # selects from its sweep, or each controller converges to (--closed-loop).
-nae_task_eval_exe = executable('nae-task-eval', 'nae_task_eval.cpp',
-  dependencies: [nae_task_dep], install: true)
+if have_opencv_features
+  nae_task_eval_exe = executable('nae-task-eval', 'nae_task_eval.cpp',
+    dependencies: [nae_task_dep], install: true)
+endif

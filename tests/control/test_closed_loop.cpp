@@ -176,6 +176,7 @@ TEST(ClosedLoop, NoiseAwarePicksLowerGainThanGradientOnlyOnDimScene) {
 // failed on it; the metric's 64-sample floor fixed that (docs/algorithm.md, controller
 // section 5).  The bound is the issue's.
 TEST(ClosedLoop, RealPhotosFromTestData) {
+  if (!scene_files_supported()) GTEST_SKIP() << "built without OpenCV: no scene files";
   const std::filesystem::path dir(NAE_TEST_DATA_DIR);
   std::vector<std::string> photos;
   std::error_code ec;
@@ -231,6 +232,7 @@ TEST(ClosedLoop, BrightPlateauSceneFromBenchStarts) {
 // held 2893 us / 8.1 dB (gap 9.2 %, optimum about 7700 us / 0 dB).  Fixed by not counting
 // reuses and by walking the polish's ridge step on while it ties.
 TEST(ClosedLoop, ChelseaRidgeStartFromBench) {
+  if (!scene_files_supported()) GTEST_SKIP() << "built without OpenCV: no scene files";
   SceneLoadOptions so;
   so.width = 160;
   so.height = 120;

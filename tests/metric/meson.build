@@ -6,16 +6,21 @@ metric_test_exe = executable('test_metric',
 test('metric', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300)
 # The same suite with the kernels capped at AVX2 and at SSE2: the levels this
 # machine's CPU would otherwise never run end to end (NAE_SIMD_LEVEL, plane_scan.cpp).
-test('metric_avx2', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300,
-  env: ['NAE_SIMD_LEVEL=2'])
-test('metric_sse2', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300,
-  env: ['NAE_SIMD_LEVEL=1'])
+# x86-64 only: elsewhere (aarch64) the scalar kernels are the only level.
+if host_machine.cpu_family() == 'x86_64'
+  test('metric_avx2', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300,
+    env: ['NAE_SIMD_LEVEL=2'])
+  test('metric_sse2', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300,
+    env: ['NAE_SIMD_LEVEL=1'])
+endif
 
 # nae-score / nae-noise-eval on committed photos (tests/data) and bad files.
 metric_tool_python = find_program('python3')
-test('tools', metric_tool_python,
-  args: [files('tool_test.py'), nae_score_exe, nae_noise_eval_exe, meson.project_source_root() / 'tests' / 'data'],
-  suite: 'metric', timeout: 300)
+if have_opencv
+  test('tools', metric_tool_python,
+    args: [files('tool_test.py'), nae_score_exe, nae_noise_eval_exe, meson.project_source_root() / 'tests' / 'data'],
+    suite: 'metric', timeout: 300)
+endif
 
 # Baseline metrics (issue 8): mean, shim2014, zhang2017, kim2018.
 baseline_test_exe = executable('test_baseline_metrics', 'test_baseline_metrics.cpp',
@@ -24,8 +29,10 @@ baseline_test_exe = executable('test_baseline_metrics', 'test_baseline_metrics.c
 test('baseline_metrics', baseline_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300)
 
 # nae-eval (issue 8): small simulated sweep, CSV/PNG outputs, bad input.
-test('nae_eval', metric_tool_python, args: [files('eval_test.py'), nae_eval_exe],
-  suite: 'metric', timeout: 300)
+if have_opencv
+  test('nae_eval', metric_tool_python, args: [files('eval_test.py'), nae_eval_exe],
+    suite: 'metric', timeout: 300)
+endif
 
 # Patch-PCA noise estimator (issue 3 stretch goal).
 pca_noise_test_exe = executable('test_pca_noise_estimator', 'test_pca_noise_estimator.cpp',

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <random>
 
 #include "image/image_ops.hpp"
@@ -127,6 +128,17 @@ TEST(Kernels, SimdAndScalarAgree) {
       }
     }
   }
+}
+
+// The run-time dispatch compiles out off x86-64 (aarch64: the scalar kernels,
+// issue 17); on x86-64 SSE2 is always there.
+TEST(Kernels, DispatchLevelFitsTheArchitecture) {
+#if defined(__x86_64__)
+  EXPECT_GE(detail::active_simd_level(), std::getenv("NAE_SIMD_LEVEL") ? 0 : 1);
+  EXPECT_LE(detail::active_simd_level(), 3);
+#else
+  EXPECT_EQ(detail::active_simd_level(), 0);
+#endif
 }
 
 TEST(Kernels, NoiseSumsMatchBruteForce) {

@@ -1,6 +1,7 @@
 # tests of sim
+# test_scene_load reads image files: OpenCV builds only.
 sim_test_exe = executable('test_sim',
-  'test_camera_simulator.cpp', 'test_scene_load.cpp',
+  'test_camera_simulator.cpp', have_opencv ? ['test_scene_load.cpp'] : [],
   dependencies: [nae_sim_dep, gtest_dep])
 test('sim', sim_test_exe, protocol: 'gtest', suite: 'sim', timeout: 120)
 
@@ -10,10 +11,12 @@ dim_scene_test_exe = executable('test_dim_scene', 'test_dim_scene.cpp',
 test('dim_scene', dim_scene_test_exe, protocol: 'gtest', suite: 'sim', timeout: 300)
 
 # Issue 8: second view under a known homography and the ORB correct-match ratio.
-two_view_test_exe = executable('test_two_view', 'test_two_view.cpp',
-  dependencies: [nae_task_dep, gtest_dep])
-test('two_view', two_view_test_exe, protocol: 'gtest', suite: 'sim', timeout: 120)
+if have_opencv_features
+  two_view_test_exe = executable('test_two_view', 'test_two_view.cpp',
+    dependencies: [nae_task_dep, gtest_dep])
+  test('two_view', two_view_test_exe, protocol: 'gtest', suite: 'sim', timeout: 120)
 
-# nae-task-eval (issue 8): one small case, sweep and closed-loop mode, bad input.
-test('task_eval', find_program('python3'), args: [files('task_eval_test.py'), nae_task_eval_exe],
-  suite: 'sim', timeout: 300)
+  # nae-task-eval (issue 8): one small case, sweep and closed-loop mode, bad input.
+  test('task_eval', find_program('python3'), args: [files('task_eval_test.py'), nae_task_eval_exe],
+    suite: 'sim', timeout: 300)
+endif
