@@ -57,7 +57,19 @@ FrameSummary summarize(const ImageView& plane, int step) {
   const std::ptrdiff_t px = plane.pixel_stride;
   const std::ptrdiff_t dx = static_cast<std::ptrdiff_t>(step) * px;
   RowSums sums;
-  for (int y = 0; y < plane.height; y += step) sample_row(plane.row(y), origins, dx, px, neighbour, &sums);
+  // Each sampled row is a short stream the hardware prefetcher starts late on:
+  // fetching the next one while summing this one halved the time at 1080p
+  // (38 -> 17 us with the frame in L3, docs/benchmarks.md).
+  const std::ptrdiff_t row_bytes = static_cast<std::ptrdiff_t>(span) * px + 1;
+  for (int y = 0; y < plane.height; y += step) {
+#if defined(__GNUC__)
+    if (y + step < plane.height) {
+      const std::uint8_t* next = plane.row(y + step);
+      for (std::ptrdiff_t o = 0; o < row_bytes; o += 64) __builtin_prefetch(next + o);
+    }
+#endif
+    sample_row(plane.row(y), origins, dx, px, neighbour, &sums);
+  }
   if (sums.n == 0) return out;
   const double inv = 1.0 / static_cast<double>(sums.n);
   out.mean = static_cast<double>(sums.sum) * inv;
