@@ -17,28 +17,27 @@ nae_inc = include_directories('src')
 # simulator with procedural scenes only, and the suites that need no scene file.
 opencv_opt = get_option('opencv')
 opencv_incdir = '/usr/include/opencv4'
-have_opencv = not opencv_opt.disabled()
+# ORB + brute-force matching and the LMedS homography of nae-task-eval (issue 8)
+# need the last two.
+opencv_feature_names = ['opencv_features2d', 'opencv_calib3d']
 opencv_libs = []
-foreach name : ['opencv_core', 'opencv_imgproc', 'opencv_imgcodecs']
-  if have_opencv
-    lib = cpp.find_library(name, required: opencv_opt)
-    have_opencv = lib.found()
+opencv_feature_libs = []
+have_opencv = true
+have_opencv_features = true
+foreach name : ['opencv_core', 'opencv_imgproc', 'opencv_imgcodecs'] + opencv_feature_names
+  lib = cpp.find_library(name, required: opencv_opt)  # disabled: not searched
+  feature = opencv_feature_names.contains(name)
+  if feature
+    opencv_feature_libs += lib
+  else
     opencv_libs += lib
+    have_opencv = have_opencv and lib.found()
   endif
+  have_opencv_features = have_opencv_features and lib.found()
 endforeach
 opencv_dep = have_opencv ? declare_dependency(
   include_directories: include_directories(opencv_incdir, is_system: true),
   dependencies: opencv_libs) : declare_dependency()
-have_opencv_features = have_opencv
-opencv_feature_libs = []
-foreach name : ['opencv_features2d', 'opencv_calib3d']
-  if have_opencv_features
-    # ORB + brute-force matching and the LMedS homography of nae-task-eval (issue 8).
-    lib = cpp.find_library(name, required: opencv_opt)
-    have_opencv_features = lib.found()
-    opencv_feature_libs += lib
-  endif
-endforeach
 opencv_features_dep = declare_dependency(dependencies: [opencv_dep] + opencv_feature_libs)
 
 thread_dep = dependency('threads')
