@@ -67,18 +67,25 @@ struct Sample {
   bool ok = false;
 };
 
-// Runs one pipeline to EOS; CPU time covers PLAYING..EOS (the set-up to PAUSED,
-// which allocates and prerolls one frame, is excluded from both pipelines alike).
-Sample run_once(const std::string& desc, int frames) {
-  Sample s;
+// The pipeline `desc`, or NULL after printing why not.
+GstElement* parse_pipeline(const std::string& desc) {
   GError* err = nullptr;
   GstElement* pipeline = gst_parse_launch(desc.c_str(), &err);
   if (pipeline == nullptr || err != nullptr) {
     std::fprintf(stderr, "error: %s\n  in: %s\n", err ? err->message : "parse failed", desc.c_str());
     g_clear_error(&err);
     if (pipeline) gst_object_unref(pipeline);
-    return s;
+    return nullptr;
   }
+  return pipeline;
+}
+
+// Runs one pipeline to EOS; CPU time covers PLAYING..EOS (the set-up to PAUSED,
+// which allocates and prerolls one frame, is excluded from both pipelines alike).
+Sample run_once(const std::string& desc, int frames) {
+  Sample s;
+  GstElement* pipeline = parse_pipeline(desc);
+  if (pipeline == nullptr) return s;
   GstBus* bus = gst_element_get_bus(pipeline);
   gst_element_set_state(pipeline, GST_STATE_PAUSED);
   gst_element_get_state(pipeline, nullptr, nullptr, 30 * GST_SECOND);
@@ -134,6 +141,10 @@ double mean_of(const std::vector<double>& v) {
   return v.empty() ? 0.0 : sum / static_cast<double>(v.size());
 }
 
+// --control: holding frames after this many of a hold count as steady state
+// (the element's warm-up is reference-frames + scene-change-frames, 11 by default).
+constexpr int kWarmFrames = 30;
+
 // --control: one closed-loop run, state of the element per frame.
 struct ControlRun {
   GstElement* source = nullptr;
@@ -146,6 +157,7 @@ struct ControlRun {
   std::uint64_t restart_frame = 0;
   std::uint64_t summary_frames = 0;  // holding frames that ran the summary only
   std::vector<double> searching_ms, holding_ms, after_step_ms;
+  std::vector<double> steady_ms;  // holding frames after the first kWarmFrames of a hold
   bool ok = false;
 };
 
@@ -169,6 +181,7 @@ GstPadProbeReturn on_element_output(GstPad*, GstPadProbeInfo*, gpointer data) {
   }
   (holding ? run->holding_ms : run->searching_ms).push_back(ms);
   run->holding_run = holding ? run->holding_run + 1 : 0;
+  if (run->holding_run > kWarmFrames) run->steady_ms.push_back(ms);
   if (run->holding_run >= run->opt->step_after) {
     // The next frame the source renders is the first one in the new light.
     double light = 1.0;
@@ -208,14 +221,8 @@ void run_control(const Options& opt, const std::string& format, ControlRun* run)
       (native ? std::string() : "videoconvert ! video/x-raw,format=" + format + " ! ") +
       "noiseawareae name=nae mode=control " + opt.element_props +
       " ! fakesink sync=false";
-  GError* err = nullptr;
-  GstElement* pipeline = gst_parse_launch(desc.c_str(), &err);
-  if (pipeline == nullptr || err != nullptr) {
-    std::fprintf(stderr, "error: %s\n  in: %s\n", err ? err->message : "parse failed", desc.c_str());
-    g_clear_error(&err);
-    if (pipeline) gst_object_unref(pipeline);
-    return;
-  }
+  GstElement* pipeline = parse_pipeline(desc);
+  if (pipeline == nullptr) return;
   run->opt = &opt;
   run->source = gst_bin_get_by_name(GST_BIN(pipeline), "cam");
   run->element = gst_bin_get_by_name(GST_BIN(pipeline), "nae");
@@ -261,11 +268,11 @@ int bench_control(const Options& opt) {
               "scene), noiseawareae mode=control %s; x%g light after %d converged frames\n",
               opt.width, opt.height, opt.frames, opt.reps, opt.element_props.c_str(), opt.step,
               opt.step_after);
-  std::printf("%-6s %4s %22s %22s %8s %14s %12s\n", "format", "rep", "searching ms/fr (n)",
-              "holding ms/fr (n)", "summary", "hold median", "step->restart");
+  std::printf("%-6s %4s %22s %22s %20s %8s %12s %14s\n", "format", "rep", "searching ms/fr (n)",
+              "holding ms/fr (n)", "steady ms/fr (n)", "summary", "hold median", "step->restart");
   int failures = 0;
   for (const std::string& fmt : opt.formats) {
-    std::vector<double> search_mean, hold_mean, latency;
+    std::vector<double> search_mean, hold_mean, steady_mean, latency;
     for (int r = 0; r < opt.reps; ++r) {
       ControlRun run;
       run_control(opt, fmt, &run);
@@ -273,7 +280,9 @@ int bench_control(const Options& opt) {
         ++failures;
         continue;
       }
-      char search[40], hold[40], lat[24] = "no step";
+      char search[40], hold[40], steady[40], lat[24] = "no step";
+      std::snprintf(steady, sizeof steady, "%s (%zu)", ms_or_dash(run.steady_ms, true).c_str(),
+                    run.steady_ms.size());
       std::snprintf(search, sizeof search, "%s (%zu)", ms_or_dash(run.searching_ms, true).c_str(),
                     run.searching_ms.size());
       std::snprintf(hold, sizeof hold, "%s (%zu)", ms_or_dash(run.holding_ms, true).c_str(),
@@ -285,19 +294,21 @@ int bench_control(const Options& opt) {
       } else if (run.step_frame != 0) {
         std::snprintf(lat, sizeof lat, "none in %zu", run.after_step_ms.size());
       }
-      std::printf("%-6s %4d %22s %22s %8llu %14s %12s\n", fmt.c_str(), r + 1, search, hold,
-                  static_cast<unsigned long long>(run.summary_frames),
+      std::printf("%-6s %4d %22s %22s %20s %8llu %12s %14s\n", fmt.c_str(), r + 1, search, hold,
+                  steady, static_cast<unsigned long long>(run.summary_frames),
                   ms_or_dash(run.holding_ms, false).c_str(), lat);
       if (!run.searching_ms.empty()) search_mean.push_back(mean_of(run.searching_ms));
       if (!run.holding_ms.empty()) hold_mean.push_back(mean_of(run.holding_ms));
+      if (!run.steady_ms.empty()) steady_mean.push_back(mean_of(run.steady_ms));
     }
-    std::printf("%-6s  med %22s %22s %8s %14s %12s\n", fmt.c_str(),
-                ms_or_dash(search_mean, false).c_str(), ms_or_dash(hold_mean, false).c_str(), "",
-                "", latency.empty() ? "-" : (std::to_string(static_cast<int>(median(latency))) +
+    std::printf("%-6s  med %22s %22s %20s %8s %12s %14s\n", fmt.c_str(),
+                ms_or_dash(search_mean, false).c_str(), ms_or_dash(hold_mean, false).c_str(),
+                ms_or_dash(steady_mean, false).c_str(), "", "", latency.empty() ? "-" : (std::to_string(static_cast<int>(median(latency))) +
                                              " frames").c_str());
   }
   std::printf("ms/fr = mean element CPU per frame (CLOCK_THREAD_CPUTIME_ID, sink to src pad) over "
-              "the frames in that state before the step; summary = posted messages (throttled "
+              "the frames in that state before the step; steady = holding frames after the first "
+              "30 of a hold; summary = posted messages (throttled "
               "by `interval`) of holding frames that ran the summary only; med = median over repetitions\n");
   return failures ? 1 : 0;
 }
