@@ -19,6 +19,10 @@ if have_opencv
   nae_score_exe = executable('nae-score', 'nae_score.cpp',
     dependencies: [nae_core_dep, opencv_dep], install: true)
 
+  # nae-cv-bench (issue 17): our metric vs a plain OpenCV implementation, same frame, same run.
+  executable('nae-cv-bench', 'nae_cv_bench.cpp',
+    dependencies: [nae_core_dep, opencv_dep])
+
   # nae-noise-eval (A): the paper's Table III on real photos, masked vs whole-image Immerkaer.
   nae_noise_eval_exe = executable('nae-noise-eval', 'nae_noise_eval.cpp',
     dependencies: [nae_core_dep, opencv_dep], install: true)
