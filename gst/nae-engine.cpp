@@ -111,7 +111,7 @@ void Engine::update(const Settings& settings, std::uint64_t generation) {
     if (!same_limits(old.limits, s_.limits)) apply_limits();
   }
 
-  const SceneWatchParams w = watch_params(), cur = watch_.params();
+  const HoldWatchParams w = watch_params(), cur = watch_.params();
   if (first || w.full_interval != cur.full_interval || w.warmup_frames != cur.warmup_frames ||
       w.reference_frames != cur.reference_frames || w.calm_frames != cur.calm_frames)
     watch_.set_params(w);
@@ -485,8 +485,8 @@ const char* Engine::state_name() const {
   return to_string(last_out_.state);
 }
 
-SceneWatchParams Engine::watch_params() const {
-  SceneWatchParams w;
+HoldWatchParams Engine::watch_params() const {
+  HoldWatchParams w;
   w.full_interval = std::max(1u, s_.hold_interval);
   // The noise-aware controller takes its reference from the first
   // reference-frames frames of the hold, then needs a full window.

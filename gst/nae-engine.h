@@ -16,7 +16,7 @@
 #include "control/mean_brightness_controller.hpp"
 #include "control/nelder_mead_controller.hpp"
 #include "metric/quality_metric.hpp"
-#include "metric/scene_watch.hpp"
+#include "metric/hold_watch.hpp"
 #include "nae-frame.h"
 
 namespace nae::gst {
@@ -111,7 +111,7 @@ class Engine {
   AppliedControls attribute(GstBuffer* buffer, bool* known, bool* settling);
   // Hold state: summary of this frame and whether the full metric must run on it.
   bool need_full_metric(const FramePlanes& planes, bool holding);
-  SceneWatchParams watch_params() const;
+  HoldWatchParams watch_params() const;
   GstStructure* frame_structure(const MetricResult& r) const;
   GstStructure* event_structure(const char* name) const;
   void fill_status(Status* status) const;
@@ -124,7 +124,7 @@ class Engine {
   double frame_interval_us_ = 0.0;
 
   QualityMetric metric_;
-  SceneWatch watch_;
+  HoldWatch watch_;
   FrameSummary summary_;              // of the last frame (step 0: none taken)
   bool last_full_ = true;             // the last frame ran the full metric
   std::uint64_t metric_frame_ = 0;    // frame number the metric values in last_ come from

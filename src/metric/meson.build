@@ -2,4 +2,4 @@
 nae_core_sources += files('plane_scan.cpp', 'noise_estimator.cpp', 'quality_metric.cpp')
 nae_core_sources += files('baseline_metrics.cpp')  # baselines (issue 8)
 nae_core_sources += files('pca_noise_estimator.cpp')  # patch-PCA noise estimator (issue 3 stretch)
-nae_core_sources += files('scene_watch.cpp')  # cheap hold-state scene watch (issue 17)
+nae_core_sources += files('hold_watch.cpp')  # cheap hold-state scene watch (issue 17)

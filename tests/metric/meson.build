@@ -1,7 +1,7 @@
 # tests of metric
 metric_test_exe = executable('test_metric',
   'test_quality_metric.cpp', 'test_noise_estimator.cpp', 'test_degenerate.cpp',
-  'test_kernels.cpp', 'test_percentile_bracket.cpp', 'test_scene_watch.cpp',
+  'test_kernels.cpp', 'test_percentile_bracket.cpp', 'test_hold_watch.cpp',
   dependencies: [nae_core_dep, gtest_dep])
 test('metric', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300)
 # The same suite with the kernels capped at AVX2 and at SSE2: the levels this

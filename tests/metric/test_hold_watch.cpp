@@ -6,7 +6,7 @@
 #include <random>
 #include <vector>
 
-#include "metric/scene_watch.hpp"
+#include "metric/hold_watch.hpp"
 
 namespace nae {
 namespace {
@@ -88,8 +88,8 @@ TEST(FrameSummary, InvalidViewGivesStepZero) {
   EXPECT_DOUBLE_EQ(s.mean, 5.0);
 }
 
-SceneWatchParams params(unsigned interval) {
-  SceneWatchParams p;
+HoldWatchParams params(unsigned interval) {
+  HoldWatchParams p;
   p.full_interval = interval;
   p.warmup_frames = 10;
   p.reference_frames = 8;
@@ -97,9 +97,9 @@ SceneWatchParams params(unsigned interval) {
   return p;
 }
 
-TEST(SceneWatch, FullMetricOnEveryFrameOfTheWarmupThenEveryNth) {
+TEST(HoldWatch, FullMetricOnEveryFrameOfTheWarmupThenEveryNth) {
   const int w = 320, h = 240;
-  SceneWatch watch(params(8));
+  HoldWatch watch(params(8));
   std::vector<bool> full;
   for (unsigned k = 0; k < 10 + 32; ++k) full.push_back(watch.observe(summary_of(frame(w, h, 1.0, k), w, h)));
   for (unsigned k = 0; k < 10; ++k) EXPECT_TRUE(full[k]) << k;
@@ -110,16 +110,16 @@ TEST(SceneWatch, FullMetricOnEveryFrameOfTheWarmupThenEveryNth) {
   EXPECT_FALSE(watch.moved());
 }
 
-TEST(SceneWatch, IntervalOneIsEveryFrame) {
+TEST(HoldWatch, IntervalOneIsEveryFrame) {
   const int w = 64, h = 48;
-  SceneWatch watch(params(1));
+  HoldWatch watch(params(1));
   for (unsigned k = 0; k < 40; ++k) EXPECT_TRUE(watch.observe(summary_of(frame(w, h, 1.0, k), w, h)));
 }
 
-TEST(SceneWatch, BrightnessStepBringsTheFullMetricBackOnTheFirstChangedFrame) {
+TEST(HoldWatch, BrightnessStepBringsTheFullMetricBackOnTheFirstChangedFrame) {
   const int w = 320, h = 240;
   for (double gain : {2.0, 0.25, 1.1}) {
-    SceneWatch watch(params(8));
+    HoldWatch watch(params(8));
     for (unsigned k = 0; k < 30; ++k) watch.observe(summary_of(frame(w, h, 1.0, k), w, h));
     // Every changed frame is measured in full while the change lasts.
     for (unsigned k = 0; k < 10; ++k) {
@@ -129,9 +129,9 @@ TEST(SceneWatch, BrightnessStepBringsTheFullMetricBackOnTheFirstChangedFrame) {
   }
 }
 
-TEST(SceneWatch, ChangeThatRevertsCalmsDownAgain) {
+TEST(HoldWatch, ChangeThatRevertsCalmsDownAgain) {
   const int w = 320, h = 240;
-  SceneWatch watch(params(8));
+  HoldWatch watch(params(8));
   for (unsigned k = 0; k < 30; ++k) watch.observe(summary_of(frame(w, h, 1.0, k), w, h));
   EXPECT_TRUE(watch.observe(summary_of(frame(w, h, 3.0, 50), w, h)));
   // Back to the reference scene: calm_frames full frames, then summaries again.
@@ -139,11 +139,11 @@ TEST(SceneWatch, ChangeThatRevertsCalmsDownAgain) {
   EXPECT_FALSE(watch.observe(summary_of(frame(w, h, 1.0, 70), w, h)));
 }
 
-TEST(SceneWatch, LastingChangeWithoutRestartBecomesTheReference) {
+TEST(HoldWatch, LastingChangeWithoutRestartBecomesTheReference) {
   const int w = 320, h = 240;
-  SceneWatchParams p = params(8);
+  HoldWatchParams p = params(8);
   p.rebase_frames = 5;
-  SceneWatch watch(p);
+  HoldWatch watch(p);
   for (unsigned k = 0; k < 30; ++k) watch.observe(summary_of(frame(w, h, 1.0, k), w, h));
   const double before = watch.reference().mean;
   unsigned summary_only = 0;
@@ -154,11 +154,11 @@ TEST(SceneWatch, LastingChangeWithoutRestartBecomesTheReference) {
   EXPECT_GT(summary_only, 30u);  // cheap again after the rebase
 }
 
-TEST(SceneWatch, SensorNoiseAloneIsNoChangeEvenOnTinyFrames) {
+TEST(HoldWatch, SensorNoiseAloneIsNoChangeEvenOnTinyFrames) {
   // 40x30 at step 1: 1170 samples, noisy histograms; the thresholds follow the
   // reference frames' own spread, so noise never counts as a change.
   const int w = 40, h = 30;
-  SceneWatch watch(params(8));
+  HoldWatch watch(params(8));
   unsigned moved = 0;
   for (unsigned k = 0; k < 300; ++k) {
     watch.observe(summary_of(frame(w, h, 1.0, k, 6.0), w, h));
@@ -167,18 +167,18 @@ TEST(SceneWatch, SensorNoiseAloneIsNoChangeEvenOnTinyFrames) {
   EXPECT_EQ(moved, 0u);
 }
 
-TEST(SceneWatch, ResetStartsANewHold) {
+TEST(HoldWatch, ResetStartsANewHold) {
   const int w = 64, h = 48;
-  SceneWatch watch(params(8));
+  HoldWatch watch(params(8));
   for (unsigned k = 0; k < 30; ++k) watch.observe(summary_of(frame(w, h, 1.0, k), w, h));
   watch.reset();
   EXPECT_FALSE(watch.has_reference());
   EXPECT_TRUE(watch.observe(summary_of(frame(w, h, 1.0, 99), w, h)));
 }
 
-TEST(SceneWatch, InvalidParamsAreIgnored) {
-  SceneWatch watch(params(8));
-  SceneWatchParams bad = params(0);
+TEST(HoldWatch, InvalidParamsAreIgnored) {
+  HoldWatch watch(params(8));
+  HoldWatchParams bad = params(0);
   EXPECT_FALSE(bad.validate().empty());
   watch.set_params(bad);
   EXPECT_EQ(watch.params().full_interval, 8u);

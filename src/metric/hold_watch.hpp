@@ -2,7 +2,7 @@
 // docs/algorithm.md, "Hold state").  While the controller holds a converged
 // point the element only has to notice that the scene changed.  A FrameSummary
 // of a subsampled view (every step-th sample of every step-th row) costs about
-// 1/step^2 of one pass over the frame; SceneWatch compares it with a reference
+// 1/step^2 of one pass over the frame; HoldWatch compares it with a reference
 // taken at the start of the hold and asks for the full metric when it moved, and
 // on every full_interval-th frame regardless, so a change the summary cannot see
 // still reaches the controller's own scene-change test.
@@ -44,7 +44,7 @@ FrameSummary summarize(const ImageView& plane, int step);
 // L1 distance of two summary histograms, 0..2.
 double histogram_distance(const FrameSummary& a, const FrameSummary& b);
 
-struct SceneWatchParams {
+struct HoldWatchParams {
   // Full metric on every n-th holding frame after the warm-up (1: every frame).
   unsigned full_interval = 8;
   // Full frames at the start of each hold: the controller collects its own
@@ -70,12 +70,12 @@ struct SceneWatchParams {
 
 // Decides, frame by frame while the controller holds, whether the full metric
 // must run.  Pure: no clock, no I/O.
-class SceneWatch {
+class HoldWatch {
  public:
-  explicit SceneWatch(const SceneWatchParams& params = {});
+  explicit HoldWatch(const HoldWatchParams& params = {});
 
-  void set_params(const SceneWatchParams& params);  // invalid params are ignored
-  const SceneWatchParams& params() const { return params_; }
+  void set_params(const HoldWatchParams& params);  // invalid params are ignored
+  const HoldWatchParams& params() const { return params_; }
 
   // The hold ended (or never began): the next observe() starts a new one.
   void reset();
@@ -93,7 +93,7 @@ class SceneWatch {
   void add_reference(const FrameSummary& s);
   bool differs(const FrameSummary& s) const;
 
-  SceneWatchParams params_;
+  HoldWatchParams params_;
   unsigned frames_ = 0;        // frames of this hold
   unsigned since_full_ = 0;    // summary-only frames since the last full one
   unsigned calm_left_ = 0;

@@ -1,5 +1,5 @@
-// Scene-change watch for the hold state; see scene_watch.hpp.
-#include "metric/scene_watch.hpp"
+// Scene-change watch for the hold state; see hold_watch.hpp.
+#include "metric/hold_watch.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -88,7 +88,7 @@ double histogram_distance(const FrameSummary& a, const FrameSummary& b) {
   return d;
 }
 
-std::string SceneWatchParams::validate() const {
+std::string HoldWatchParams::validate() const {
   auto bad = [](double v) { return !std::isfinite(v) || v < 0.0; };
   if (full_interval < 1) return "full_interval must be >= 1";
   if (reference_frames < 2 || reference_frames > 64) return "reference_frames must be in 2..64";
@@ -98,22 +98,22 @@ std::string SceneWatchParams::validate() const {
   return {};
 }
 
-SceneWatch::SceneWatch(const SceneWatchParams& params) { set_params(params); }
+HoldWatch::HoldWatch(const HoldWatchParams& params) { set_params(params); }
 
-void SceneWatch::set_params(const SceneWatchParams& params) {
+void HoldWatch::set_params(const HoldWatchParams& params) {
   if (!params.validate().empty()) return;
   params_ = params;
   reset();
 }
 
-void SceneWatch::reset() {
+void HoldWatch::reset() {
   frames_ = since_full_ = calm_left_ = moved_run_ = ref_count_ = 0;
   moved_ = false;
   ref_frames_.clear();
   reference_ = FrameSummary{};
 }
 
-void SceneWatch::add_reference(const FrameSummary& s) {
+void HoldWatch::add_reference(const FrameSummary& s) {
   ref_frames_.push_back(s);
   ++ref_count_;
   if (ref_count_ < params_.reference_frames) return;
@@ -143,14 +143,14 @@ void SceneWatch::add_reference(const FrameSummary& s) {
   ref_frames_.clear();
 }
 
-bool SceneWatch::differs(const FrameSummary& s) const {
+bool HoldWatch::differs(const FrameSummary& s) const {
   if (s.step != reference_.step) return true;  // another view size: not comparable
   return std::fabs(s.mean - reference_.mean) > mean_threshold_ ||
          std::fabs(s.detail - reference_.detail) > detail_threshold_ ||
          histogram_distance(s, reference_) > histogram_threshold_;
 }
 
-bool SceneWatch::observe(const FrameSummary& summary) {
+bool HoldWatch::observe(const FrameSummary& summary) {
   ++frames_;
   moved_ = false;
   if (params_.full_interval <= 1) return true;
