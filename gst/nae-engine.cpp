@@ -512,9 +512,10 @@ const char* Engine::state_name() const {
 HoldWatchParams Engine::watch_params() const {
   HoldWatchParams w;
   w.full_interval = std::max(1u, s_.hold_interval);
-  // The noise-aware controller takes its reference from the first
-  // reference-frames frames of the hold, then needs a full window.
-  w.warmup_frames = s_.controller == ControllerKind::NoiseAware
+  // Nelder-Mead and the ladder (its scene watch takes the same properties) take
+  // their reference from the first reference-frames frames of the hold, then
+  // need a full window.
+  w.warmup_frames = s_.controller != ControllerKind::MeanBrightness
                         ? s_.nm.reference_frames + s_.nm.scene_change_frames
                         : w.reference_frames;
   w.calm_frames = s_.nm.scene_change_frames;
