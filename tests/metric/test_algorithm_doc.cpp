@@ -18,8 +18,10 @@
 #include <vector>
 
 #include "control/gradient_ascent_controller.hpp"
+#include "control/ladder_search_controller.hpp"
 #include "control/mean_brightness_controller.hpp"
 #include "control/nelder_mead_controller.hpp"
+#include "metric/hold_watch.hpp"
 #include "metric/pca_noise_estimator.hpp"
 #include "metric/quality_metric.hpp"
 #include "sim/camera_simulator.hpp"
@@ -106,6 +108,32 @@ std::map<std::string, Registry> registries() {
         {"dark_current_e_per_s", num(d.dark_current_e_per_s)}, {"adc_bits", num(d.adc_bits)},
         {"k0_dn_per_e", num(d.k0_dn_per_e)}, {"response", word("SRGB")}};
     EXPECT_EQ(d.response, sim::ResponseCurve::SRGB);
+  }
+  {
+    const LadderSearchParams d;
+    r["LadderSearchParams"] = {
+        {"rung_stops", num(d.rung_stops)}, {"max_jump_stops", num(d.max_jump_stops)},
+        {"usable_mean_min", num(d.usable_mean_min)}, {"usable_mean_max", num(d.usable_mean_max)},
+        {"usable_target_mean", num(d.usable_target_mean)},
+        {"past_peak_mean_climbing", num(d.past_peak_mean_climbing)},
+        {"past_peak_mean_descending", num(d.past_peak_mean_descending)},
+        {"drop_sds", num(d.drop_sds)}, {"tie_sds", num(d.tie_sds)},
+        {"falling_rungs", num(d.falling_rungs)}, {"refine_probes", num(d.refine_probes)},
+        {"min_refine_stops", num(d.min_refine_stops)}, {"max_remeasures", num(d.max_remeasures)},
+        {"max_probes", num(d.max_probes)}, {"spread_prior_sd", num(d.spread_prior_sd)},
+        {"spread_prior_dof", num(d.spread_prior_dof)}, {"probe_frames", num(d.probe_frames)},
+        {"settle_frames", num(d.settle_frames)},
+        {"reuse_previous_frames", word(d.reuse_previous_frames ? "true" : "false")},
+        {"command_timeout_frames", num(d.command_timeout_frames)}};
+  }
+  {
+    const HoldWatchParams d;
+    r["HoldWatchParams"] = {
+        {"full_interval", num(d.full_interval)}, {"warmup_frames", num(d.warmup_frames)},
+        {"reference_frames", num(d.reference_frames)}, {"calm_frames", num(d.calm_frames)},
+        {"rebase_frames", num(d.rebase_frames)}, {"mean_floor", num(d.mean_floor)},
+        {"histogram_floor", num(d.histogram_floor)}, {"detail_floor", num(d.detail_floor)},
+        {"z", num(d.z)}};
   }
   {
     // Quoted in prose only (the PCA estimator section).
@@ -218,7 +246,8 @@ TEST(AlgorithmDoc, ParameterTablesMatchTheCode) {
       EXPECT_TRUE(listed.count(name)) << table << "." << name << " missing from its table";
   }
   for (const char* t : {"MetricParams", "NelderMeadParams", "MeanBrightnessParams",
-                        "GradientAscentParams", "SensorParams"})
+                        "GradientAscentParams", "SensorParams", "LadderSearchParams",
+                        "HoldWatchParams"})
     EXPECT_TRUE(seen_tables.count(t)) << "no table for " << t;
 }
 
