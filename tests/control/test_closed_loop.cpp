@@ -90,6 +90,21 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{5, 1.5, 100.0, 24.0},    // the demo's poor start: dark, high gain
                       Case{6, 1.5, 100.0, 0.0}));   // nearly black start
 
+// After convergence on a static scene: 300 more frames without a command, a
+// restart or a move of the held setting.
+template <class Controller>
+void expect_static_hold(CameraSimulator& sim, QualityMetric& metric, Controller& ctrl) {
+  const ExposureGain held = ctrl.best();
+  LoopOptions lo;
+  lo.frames = 300;
+  const LoopSummary after = run_closed_loop(sim, metric, ctrl, lo);
+  EXPECT_EQ(after.commands, 0u);
+  EXPECT_EQ(after.restarts, 0u);
+  EXPECT_EQ(ctrl.state(), ControllerState::Converged);
+  EXPECT_DOUBLE_EQ(after.last_applied.value.exposure_us, held.exposure_us);
+  EXPECT_DOUBLE_EQ(after.last_applied.value.gain_db, held.gain_db);
+}
+
 TEST(ClosedLoop, AllBlackStartRecovers) {
   // So dark at the start that the metric has nothing to rank (invalid frames).
   const Scene scene = procedural(7, 1.0);
@@ -121,14 +136,7 @@ TEST(ClosedLoop, StaysPutFor300StaticFrames) {
   lo.frames = 200;
   const LoopSummary first = run_closed_loop(sim, metric, ctrl, lo);
   ASSERT_TRUE(first.converged);
-  const ExposureGain held = ctrl.best();
-  lo.frames = 300;
-  const LoopSummary after = run_closed_loop(sim, metric, ctrl, lo);
-  EXPECT_EQ(after.commands, 0u);
-  EXPECT_EQ(after.restarts, 0u);
-  EXPECT_EQ(ctrl.state(), ControllerState::Converged);
-  EXPECT_DOUBLE_EQ(after.last_applied.value.exposure_us, held.exposure_us);
-  EXPECT_DOUBLE_EQ(after.last_applied.value.gain_db, held.gain_db);
+  expect_static_hold(sim, metric, ctrl);
 }
 
 TEST(ClosedLoop, ReconvergesAfter4xIlluminationStep) {
@@ -298,14 +306,7 @@ TEST(ClosedLoop, LadderHoldsStill300StaticFrames) {
   LoopOptions lo;
   lo.frames = 100;
   ASSERT_TRUE(run_closed_loop(sim, metric, ctrl, lo).converged);
-  const ExposureGain held = ctrl.best();
-  lo.frames = 300;
-  const LoopSummary after = run_closed_loop(sim, metric, ctrl, lo);
-  EXPECT_EQ(after.commands, 0u);
-  EXPECT_EQ(after.restarts, 0u);
-  EXPECT_EQ(ctrl.state(), ControllerState::Converged);
-  EXPECT_DOUBLE_EQ(after.last_applied.value.exposure_us, held.exposure_us);
-  EXPECT_DOUBLE_EQ(after.last_applied.value.gain_db, held.gain_db);
+  expect_static_hold(sim, metric, ctrl);
 }
 
 TEST(ClosedLoop, LadderReconvergesWithin30FramesAfter4xIlluminationStep) {
