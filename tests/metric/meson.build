@@ -45,9 +45,12 @@ noise_method_test_exe = executable('test_noise_method', 'test_noise_method.cpp',
 test('noise_method', noise_method_test_exe, protocol: 'gtest', suite: 'metric', timeout: 120)
 
 # MetricReference::Matlab against the authors' Metric_Our.m (issue 14).
+# The photo cases need OpenCV to read PNGs (not in the aarch64 tree); the rule
+# cases run everywhere.
 matlab_reference_test_exe = executable('test_matlab_reference', 'test_matlab_reference.cpp',
-  cpp_args: ['-DNAE_TEST_DATA_DIR="' + (meson.project_source_root() / 'tests' / 'data') + '"'],
-  dependencies: [nae_core_dep, opencv_dep, gtest_dep])
+  cpp_args: ['-DNAE_TEST_DATA_DIR="' + (meson.project_source_root() / 'tests' / 'data') + '"'] +
+            (have_opencv ? ['-DNAE_TEST_HAVE_OPENCV=1'] : []),
+  dependencies: have_opencv ? [nae_core_dep, opencv_dep, gtest_dep] : [nae_core_dep, gtest_dep])
 test('matlab_reference', matlab_reference_test_exe, protocol: 'gtest', suite: 'metric', timeout: 120)
 
 # docs/algorithm.md's parameter tables and quoted defaults against the code (issue 14).

@@ -8,8 +8,10 @@
 #include <string>
 #include <vector>
 
+#if defined(NAE_TEST_HAVE_OPENCV)
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#endif
 
 #include "metric/matlab_reference.hpp"
 #include "metric/quality_metric.hpp"
@@ -24,6 +26,13 @@ namespace {
 
 using test::Plane;
 
+MetricParams matlab_params() {
+  MetricParams p;
+  p.reference = MetricReference::Matlab;
+  return p;
+}
+
+#if defined(NAE_TEST_HAVE_OPENCV)
 // Metric_Our.m on the top-left W x H of each committed photo (W, H the largest
 // multiples of 10: MATLAB's 10x10 grid cannot index other sizes).  Value_Grad
 // is E(G)/s(G) without K_g; Value_Noise the plain mean over the channels.
@@ -41,12 +50,6 @@ constexpr OctaveValues kOctave[] = {
     {"grass", 510, 510, 8.44034398, 0.9110835908, 7.825301691, 4.168804662},
     {"gravel", 510, 510, 13.94542263, 0.9066127794, 2.913967817, 10.53471864},
 };
-
-MetricParams matlab_params() {
-  MetricParams p;
-  p.reference = MetricReference::Matlab;
-  return p;
-}
 
 MetricResult score_photo(const OctaveValues& v, const MetricParams& params, cv::Mat& img) {
   img = cv::imread(std::string(NAE_TEST_DATA_DIR) + "/" + v.file + ".png", cv::IMREAD_UNCHANGED);
@@ -93,6 +96,7 @@ TEST(MatlabReference, DefaultRulesDifferMeasurably) {
   EXPECT_GT(worst_gradient, 1e-3);
   EXPECT_GT(worst_noise, 1e-3);
 }
+#endif  // NAE_TEST_HAVE_OPENCV
 
 // MATLAB's index int32(n*p) rounds half away from zero (round-half-even would
 // give 2 for 2.5) and is at least 1 here (MATLAB would fail on index 0).
