@@ -280,6 +280,7 @@ Outcome run_named(const std::string& controller, const Scene& scene, const SimPa
 }
 
 TEST(ClosedLoop, LadderFindsTheOptimumFromMaximumGain) {
+  if (!scene_files_supported()) GTEST_SKIP() << "built without OpenCV: no scene files";
   SceneLoadOptions so;
   so.width = 160;
   so.height = 120;
