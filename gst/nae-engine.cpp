@@ -428,13 +428,12 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
   last_full_ = full;
 
   ControllerOutput out;
+  if (controlling) check_source_range();
   if (controlling && !full) {
     // Summary-only frame of the hold: nothing new for the controller.
-    check_source_range();
     out.state = controller_->state();
     out.evaluations = last_out_.evaluations;
   } else if (controlling) {
-    check_source_range();
     AppliedControls local = applied;  // in this controller's id space
     local.command_id = applied.command_id > id_offset_ ? applied.command_id - id_offset_ : 0;
     out = controller_->step(FrameMeasurement{r.score, r.mean, r.valid}, local);

@@ -19,20 +19,6 @@ inline int replicated(const ImageView& v, int x, int y) {
   return v.at(x, y);
 }
 
-// gx^2 + gy^2 of the 3x3 Sobel pair at every pixel, replicate padding.
-void sobel_m2(const ImageView& v, std::vector<std::int32_t>& m2) {
-  m2.resize(v.pixel_count());
-  std::size_t i = 0;
-  for (int y = 0; y < v.height; ++y) {
-    for (int x = 0; x < v.width; ++x, ++i) {
-      auto p = [&](int dx, int dy) { return replicated(v, x + dx, y + dy); };
-      const int gx = (p(1, -1) + 2 * p(1, 0) + p(1, 1)) - (p(-1, -1) + 2 * p(-1, 0) + p(-1, 1));
-      const int gy = (p(-1, 1) + 2 * p(0, 1) + p(1, 1)) - (p(-1, -1) + 2 * p(0, -1) + p(1, -1));
-      m2[i] = gx * gx + gy * gy;
-    }
-  }
-}
-
 // Immerkaer's kernel [1 -2 1; -2 4 -2; 1 -2 1] at (x, y), zeros outside the frame.
 inline int laplacian_zero_padded(const ImageView& v, int x, int y) {
   static constexpr int k[3][3] = {{1, -2, 1}, {-2, 4, -2}, {1, -2, 1}};
@@ -60,16 +46,36 @@ std::vector<int> cell_bounds(int extent, int cells) {
 
 }  // namespace
 
+void sobel_m2(const ImageView& v, std::vector<std::int32_t>& m2) {
+  m2.resize(v.pixel_count());
+  std::size_t i = 0;
+  for (int y = 0; y < v.height; ++y) {
+    for (int x = 0; x < v.width; ++x, ++i) {
+      auto p = [&](int dx, int dy) { return replicated(v, x + dx, y + dy); };
+      const int gx = (p(1, -1) + 2 * p(1, 0) + p(1, 1)) - (p(-1, -1) + 2 * p(-1, 0) + p(-1, 1));
+      const int gy = (p(-1, 1) + 2 * p(0, 1) + p(1, 1)) - (p(-1, -1) + 2 * p(0, -1) + p(1, -1));
+      m2[i] = gx * gx + gy * gy;
+    }
+  }
+}
+
 std::size_t percentile_index(std::size_t n, double p) {
   const long long k = std::llround(static_cast<double>(n) * p);  // half away from zero
   return static_cast<std::size_t>(std::clamp<long long>(k, 1, static_cast<long long>(n)));
 }
 
 NoiseTerm noise(const ImageView& plane, const MetricParams& params) {
-  NoiseTerm out;
-  if (!plane.valid() || plane.width < 3 || plane.height < 3) return out;
+  if (!plane.valid() || plane.width < 3 || plane.height < 3) return {};
   std::vector<std::int32_t> m2;
   sobel_m2(plane, m2);
+  return noise(plane, m2, params);
+}
+
+NoiseTerm noise(const ImageView& plane, const std::vector<std::int32_t>& m2,
+                const MetricParams& params) {
+  NoiseTerm out;
+  if (!plane.valid() || plane.width < 3 || plane.height < 3 || m2.size() != plane.pixel_count())
+    return out;
   std::vector<std::int32_t> sorted = m2;
   const std::size_t k = percentile_index(sorted.size(), params.percentile) - 1;
   std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(k), sorted.end());
@@ -103,11 +109,18 @@ NoiseTerm noise(const ImageView& plane, const MetricParams& params) {
 
 GradientTerm gradient(const ImageView& gray, const MetricParams& params,
                       std::vector<double>& cell_means) {
-  GradientTerm out;
   cell_means.clear();
-  if (!gray.valid()) return out;
+  if (!gray.valid()) return {};
   std::vector<std::int32_t> m2;
   sobel_m2(gray, m2);
+  return gradient(gray, m2, params, cell_means);
+}
+
+GradientTerm gradient(const ImageView& gray, const std::vector<std::int32_t>& m2,
+                      const MetricParams& params, std::vector<double>& cell_means) {
+  GradientTerm out;
+  cell_means.clear();
+  if (!gray.valid() || m2.size() != gray.pixel_count()) return out;
   const int rows = std::min(params.grid_rows, gray.height);
   const int cols = std::min(params.grid_cols, gray.width);
   const std::vector<int> rb = cell_bounds(gray.height, rows), cb = cell_bounds(gray.width, cols);

@@ -37,6 +37,14 @@ struct NoiseTerm {
   bool fallback = false;
 };
 NoiseTerm noise(const ImageView& plane, const MetricParams& params);
+// The same with the plane's sobel_m2() already computed (gray frames share it
+// with gradient()).
+NoiseTerm noise(const ImageView& plane, const std::vector<std::int32_t>& m2,
+                const MetricParams& params);
+
+// gx^2 + gy^2 of the 3x3 Sobel pair at every pixel, row-major, with the frame
+// extended by replicating its edge (MATLAB's imfilter 'replicate').
+void sobel_m2(const ImageView& plane, std::vector<std::int32_t>& m2);
 
 // MATLAB's 1-based index int32(n * p) into the sorted values (rounded half away
 // from zero), kept inside 1..n.
@@ -58,6 +66,8 @@ struct GradientTerm {
 };
 GradientTerm gradient(const ImageView& gray, const MetricParams& params,
                       std::vector<double>& cell_means);
+GradientTerm gradient(const ImageView& gray, const std::vector<std::int32_t>& m2,
+                      const MetricParams& params, std::vector<double>& cell_means);
 
 // MATLAB's rgb2gray of three 8-bit planes: 0.298936021293775 R +
 // 0.587043074451121 G + 0.114020904255103 B rounded to the nearest code (the

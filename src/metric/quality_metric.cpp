@@ -462,7 +462,11 @@ MetricResult QualityMetric::evaluate_matlab(const ImageView& gray, const ImageVi
     for (int x = 0; x < gray.width; ++x) ++intensity_hist_[gray.at(x, y)];
   finish_intensity(gray, out);  // MATLAB's entropy(): 256-bin histogram, log2
 
-  const matlab_reference::GradientTerm g = matlab_reference::gradient(gray, params_, cell_means_);
+  // One Sobel field per plane: a gray frame's noise plane is the gray plane itself.
+  std::vector<std::int32_t> gray_m2;
+  matlab_reference::sobel_m2(gray, gray_m2);
+  const matlab_reference::GradientTerm g =
+      matlab_reference::gradient(gray, gray_m2, params_, cell_means_);
   used_rows_ = std::min(params_.grid_rows, gray.height);
   used_cols_ = std::min(params_.grid_cols, gray.width);
   gradient_informative_ = g.informative;
@@ -474,7 +478,12 @@ MetricResult QualityMetric::evaluate_matlab(const ImageView& gray, const ImageVi
 
   double sigma = 0.0;
   for (int i = 0; i < plane_count; ++i) {
-    const matlab_reference::NoiseTerm n = matlab_reference::noise(*noise_planes[i], params_);
+    const ImageView& plane = *noise_planes[i];
+    const bool is_gray = plane.data == gray.data && plane.row_stride == gray.row_stride &&
+                         plane.pixel_stride == gray.pixel_stride && plane.width == gray.width &&
+                         plane.height == gray.height;
+    const matlab_reference::NoiseTerm n = is_gray ? matlab_reference::noise(plane, gray_m2, params_)
+                                                  : matlab_reference::noise(plane, params_);
     sigma += n.sigma;
     out.noise_samples += n.samples;
     out.noise_fallback = out.noise_fallback || n.fallback;
