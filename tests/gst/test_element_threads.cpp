@@ -122,13 +122,20 @@ TEST_F(Threads, ManyWritersOfEveryPropertyWhileStreaming) {
   // at the sink: the writers may switch the messages off at times).
   GstElement* sink = gst_bin_get_by_name(GST_BIN(pipeline_), "sink");
   GstPad* sinkpad = gst_element_get_static_pad(sink, "sink");
-  std::atomic<unsigned> buffers{0};
+  struct SinkCount {
+    std::atomic<unsigned> buffers{0};
+    std::atomic<guint64> last_pts{0};
+  } at_sink;
+  std::atomic<unsigned>& buffers = at_sink.buffers;
   gst_pad_add_probe(sinkpad, GST_PAD_PROBE_TYPE_BUFFER,
-                    [](GstPad*, GstPadProbeInfo*, gpointer n) {
-                      ++*static_cast<std::atomic<unsigned>*>(n);
+                    [](GstPad*, GstPadProbeInfo* info, gpointer data) {
+                      auto* n = static_cast<SinkCount*>(data);
+                      const GstClockTime pts = GST_BUFFER_PTS(GST_PAD_PROBE_INFO_BUFFER(info));
+                      if (GST_CLOCK_TIME_IS_VALID(pts)) n->last_pts = pts;
+                      ++n->buffers;
                       return GST_PAD_PROBE_OK;
                     },
-                    &buffers, nullptr);
+                    &at_sink, nullptr);
   gst_object_unref(sinkpad);
   gst_object_unref(sink);
   Collected c;
@@ -168,10 +175,18 @@ TEST_F(Threads, ManyWritersOfEveryPropertyWhileStreaming) {
   g_object_get(ae, "alpha", &alpha, nullptr);
   EXPECT_DOUBLE_EQ(alpha, 0.55);
 
-  // The loop still works: a fresh search (the limits changed) converges.
+  // The loop still works: a fresh search (the limits changed) converges.  Only
+  // a converged message of a frame after the reset counts: one posted while the
+  // writers ran can still wait on the bus, and the actuator read below belongs
+  // to the frames after it (a writer may have named a camera that is not there).
+  const guint64 reset_pts = at_sink.last_pts.load();
   Collected after;
-  EXPECT_TRUE(wait_for(&after, [](const Collected& x) {
-    return !x.named("noiseawareae-converged").empty();
+  EXPECT_TRUE(wait_for(&after, [reset_pts](const Collected& x) {
+    for (const GstStructure* s : x.named("noiseawareae-converged")) {
+      guint64 ts = 0;
+      if (gst_structure_get_uint64(s, "timestamp", &ts) && ts > reset_pts) return true;
+    }
+    return false;
   }, 120.0)) << "no convergence after the writers stopped";
   for (auto* s : after.named("noiseawareae")) EXPECT_TRUE(nae_test::finite_message(s));
   EXPECT_EQ(string_prop("ae", "actuator"), "properties");
