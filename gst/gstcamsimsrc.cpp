@@ -48,6 +48,7 @@ struct Settings {
   double flicker_hz = 0.0;
   double flicker_depth = 0.0;
   guint64 seed = 1;
+  bool applied_meta = true;  // attach NaeAppliedControlsMeta (off: a camera that reports nothing)
 };
 
 }  // namespace
@@ -95,6 +96,7 @@ enum {
   PROP_FLICKER_DEPTH,
   PROP_SEED,
   PROP_IS_LIVE,
+  PROP_APPLIED_META,
 };
 
 enum { SIGNAL_SET_CONTROLS, N_SIGNALS };
@@ -175,6 +177,7 @@ void set_property(GObject* object, guint prop_id, const GValue* value, GParamSpe
     case PROP_FLICKER_FREQUENCY: s.flicker_hz = g_value_get_double(value); break;
     case PROP_FLICKER_DEPTH: s.flicker_depth = g_value_get_double(value); break;
     case PROP_SEED: s.seed = g_value_get_uint64(value); break;
+    case PROP_APPLIED_META: s.applied_meta = g_value_get_boolean(value); break;
     case PROP_IS_LIVE:
       GST_OBJECT_UNLOCK(self);  // basesrc takes the object lock itself
       gst_base_src_set_live(GST_BASE_SRC(self), g_value_get_boolean(value));
@@ -205,6 +208,7 @@ void get_property(GObject* object, guint prop_id, GValue* value, GParamSpec* psp
     case PROP_FLICKER_FREQUENCY: g_value_set_double(value, s.flicker_hz); break;
     case PROP_FLICKER_DEPTH: g_value_set_double(value, s.flicker_depth); break;
     case PROP_SEED: g_value_set_uint64(value, s.seed); break;
+    case PROP_APPLIED_META: g_value_set_boolean(value, s.applied_meta); break;
     case PROP_IS_LIVE:
       GST_OBJECT_UNLOCK(self);
       g_value_set_boolean(value, gst_base_src_is_live(GST_BASE_SRC(self)));
@@ -447,6 +451,7 @@ GstFlowReturn fill(GstPushSrc* psrc, GstBuffer* buffer) {
                                 self->settings->command_id};
   const bool illum_dirty = self->illumination_dirty;
   const double illumination = self->settings->illumination;
+  const bool applied_meta = self->settings->applied_meta;
   self->command_pending = FALSE;
   self->illumination_dirty = FALSE;
   GST_OBJECT_UNLOCK(self);
@@ -463,8 +468,9 @@ GstFlowReturn fill(GstPushSrc* psrc, GstBuffer* buffer) {
                              GST_VIDEO_FRAME_PLANE_STRIDE(&frame, 0), self->pixel_format);
   gst_video_frame_unmap(&frame);
 
-  nae_buffer_add_applied_controls_meta(buffer, fi.applied.value.exposure_us, fi.applied.value.gain_db,
-                                       fi.applied.command_id);
+  if (applied_meta)
+    nae_buffer_add_applied_controls_meta(buffer, fi.applied.value.exposure_us,
+                                         fi.applied.value.gain_db, fi.applied.command_id);
 
   const gint fps_n = GST_VIDEO_INFO_FPS_N(&self->info);
   const gint fps_d = GST_VIDEO_INFO_FPS_D(&self->info);
@@ -583,6 +589,11 @@ static void nae_cam_sim_src_class_init(NaeCamSimSrcClass* klass) {
   g_object_class_install_property(gobject_class, PROP_SEED,
       g_param_spec_uint64("seed", "Seed", "Noise and procedural-scene seed: same seed, same frames",
           0, G_MAXUINT64, d.seed, kMutableReady));
+  g_object_class_install_property(gobject_class, PROP_APPLIED_META,
+      g_param_spec_boolean("applied-meta", "Applied meta",
+          "Attach the exposure, gain and command id each frame was taken with "
+          "(NaeAppliedControlsMeta); false: report nothing per frame, like most real cameras",
+          TRUE, kMutableReady));
   g_object_class_install_property(gobject_class, PROP_IS_LIVE,
       g_param_spec_boolean("is-live", "Is live",
           "Live: frames come at the frame rate of the caps, like a camera; false: as fast as "

@@ -270,6 +270,7 @@ void Engine::rebind_if_source_changed() {
   classified_ = prepared_ = degraded_ = false;
   have_pending_ = false;
   controls_known_ = false;
+  upstream_live_ = -1;
   in_effect_ = AppliedControls{};
   if (controller_) controller_->reset();
   resolve_actuator(true);
@@ -331,6 +332,8 @@ void Engine::start() {
 }
 
 void Engine::stop() {
+  upstream_live_ = -1;
+  pending_rt_ = GST_CLOCK_TIME_NONE;
   actuator_.reset();
   release_source();
   recheck_source_ = false;
@@ -343,7 +346,32 @@ void Engine::stop() {
 
 void Engine::flush() { last_post_time_ = GST_CLOCK_TIME_NONE; }
 
-AppliedControls Engine::attribute(GstBuffer* buffer, bool* known, bool* settling) {
+GstClockTime Engine::live_running_time_now() {
+  if (upstream_live_ < 0) {
+    // Asked once per run: a live source stamps buffers with their capture time.
+    GstQuery* q = gst_query_new_latency();
+    gboolean live = FALSE;
+    if (sinkpad_ != nullptr && gst_pad_peer_query(sinkpad_, q))
+      gst_query_parse_latency(q, &live, nullptr, nullptr);
+    gst_query_unref(q);
+    upstream_live_ = live ? 1 : 0;
+  }
+  if (upstream_live_ == 0) return GST_CLOCK_TIME_NONE;
+  GstClock* clock = gst_element_get_clock(owner_);
+  if (clock == nullptr) return GST_CLOCK_TIME_NONE;
+  const GstClockTime now = gst_clock_get_time(clock);
+  gst_object_unref(clock);
+  const GstClockTime base = gst_element_get_base_time(owner_);
+  return GST_CLOCK_TIME_IS_VALID(now) && now >= base ? now - base : GST_CLOCK_TIME_NONE;
+}
+
+bool Engine::captured_after_command(GstClockTime frame_rt) const {
+  return !GST_CLOCK_TIME_IS_VALID(pending_rt_) || !GST_CLOCK_TIME_IS_VALID(frame_rt) ||
+         frame_rt >= pending_rt_;
+}
+
+AppliedControls Engine::attribute(GstBuffer* buffer, GstClockTime frame_rt, bool* known,
+                                  bool* settling) {
   const NaeAppliedControlsMeta* meta = nae_buffer_get_applied_controls_meta(buffer);
   if (meta != nullptr) {
     // The source says what it applied: exact attribution.
@@ -351,7 +379,8 @@ AppliedControls Engine::attribute(GstBuffer* buffer, bool* known, bool* settling
                                  meta->command_id};
     controls_known_ = true;
     if (have_pending_ && meta->command_id >= pending_.command_id) have_pending_ = false;
-  } else if (have_pending_ && ++frames_since_command_ > s_.settle_frames) {
+  } else if (have_pending_ && captured_after_command(frame_rt) &&
+             ++frames_since_command_ > s_.settle_frames) {
     if (actuator_ && actuator_->readback_confirms()) {
       // Wait until the camera reports the commanded values (within the
       // sensor's quantisation), but not forever: a camera that rounds
@@ -399,8 +428,13 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
     return;
   }
 
+  const bool time_segment = segment != nullptr && segment->format == GST_FORMAT_TIME;
+  const GstClockTime pts = GST_BUFFER_PTS(frame->buffer);
+  const GstClockTime frame_rt = time_segment && GST_CLOCK_TIME_IS_VALID(pts)
+                                    ? gst_segment_to_running_time(segment, GST_FORMAT_TIME, pts)
+                                    : GST_CLOCK_TIME_NONE;
   bool known = false, settling = false;
-  const AppliedControls applied = attribute(frame->buffer, &known, &settling);
+  const AppliedControls applied = attribute(frame->buffer, frame_rt, &known, &settling);
   const bool controlling = control && actuator_ && prepared_ && !degraded_ && controller_;
   // Holding: converged, and the hold command confirmed for this frame.
   const bool holding = controlling && controller_->state() == ControllerState::Converged &&
@@ -451,6 +485,7 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
       pending_ = AppliedControls{got, out.command->id};
       have_pending_ = true;
       frames_since_command_ = 0;
+      pending_rt_ = live_running_time_now();
       controls_known_ = true;
     }
   }
@@ -466,15 +501,12 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
   have_last_ = true;
   last_width_ = static_cast<unsigned>(GST_VIDEO_FRAME_WIDTH(frame));
   last_height_ = static_cast<unsigned>(GST_VIDEO_FRAME_HEIGHT(frame));
-  last_pts_ = GST_BUFFER_PTS(buf);
+  last_pts_ = pts;
   last_duration_ = GST_BUFFER_DURATION(buf);
-  const bool time_segment = segment != nullptr && segment->format == GST_FORMAT_TIME;
-  last_stream_time_ = time_segment && GST_CLOCK_TIME_IS_VALID(last_pts_)
-                          ? gst_segment_to_stream_time(segment, GST_FORMAT_TIME, last_pts_)
+  last_stream_time_ = time_segment && GST_CLOCK_TIME_IS_VALID(pts)
+                          ? gst_segment_to_stream_time(segment, GST_FORMAT_TIME, pts)
                           : GST_CLOCK_TIME_NONE;
-  last_running_time_ = time_segment && GST_CLOCK_TIME_IS_VALID(last_pts_)
-                           ? gst_segment_to_running_time(segment, GST_FORMAT_TIME, last_pts_)
-                           : GST_CLOCK_TIME_NONE;
+  last_running_time_ = frame_rt;
 
   if (s_.post_messages) {
     if (out.restarted) messages->push_back(event_structure("noiseawareae-restarted"));

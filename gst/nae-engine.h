@@ -115,7 +115,13 @@ class Engine {
   // problem with other numbers in the text do not post again.
   void warn(const std::string& text, const std::string& key);
   // Controls in effect for this buffer; *settling: a command is in flight and unconfirmed.
-  AppliedControls attribute(GstBuffer* buffer, bool* known, bool* settling);
+  // frame_rt: the buffer's running time (GST_CLOCK_TIME_NONE when unknown).
+  AppliedControls attribute(GstBuffer* buffer, GstClockTime frame_rt, bool* known, bool* settling);
+  // Live sources only: whether a frame of running time frame_rt was captured
+  // after the pending command was applied (true when either time is unknown).
+  bool captured_after_command(GstClockTime frame_rt) const;
+  // The pipeline clock's running time now, when the upstream is live; else NONE.
+  GstClockTime live_running_time_now();
   // Hold state: summary of this frame and whether the full metric must run on it.
   bool need_full_metric(const FramePlanes& planes, bool holding);
   HoldWatchParams watch_params() const;
@@ -153,6 +159,10 @@ class Engine {
   AppliedControls pending_;
   bool have_pending_ = false;
   unsigned frames_since_command_ = 0;
+  // Running time at which the pending command was applied (live upstream only):
+  // frames captured before it (still in a queue upstream) do not count as settled.
+  GstClockTime pending_rt_ = GST_CLOCK_TIME_NONE;
+  int upstream_live_ = -1;  // latency query answer: 1 live, 0 not, -1 not asked yet
   bool controls_known_ = false;
   // Command ids sent to the source stay increasing across controller rebuilds.
   std::uint64_t id_offset_ = 0;

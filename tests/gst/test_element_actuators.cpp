@@ -5,7 +5,10 @@
 // analysis mode leaving the source alone, and mode changes while playing.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <string>
+#include <vector>
 
 #include "test_element_util.h"
 
@@ -329,3 +332,75 @@ TEST_F(Actuators, SwitchingToControlWhilePlayingStartsDriving) {
 }
 
 }  // namespace
+
+namespace queue_attribution {
+
+// Frames of a camera that reports nothing per frame (camsimsrc applied-meta=false)
+// pass a queue that holds 5 of them before the element.  Linear response: a frame's
+// mean is proportional to exposure x gain (away from clipping), so the setting the
+// element attributes a scored frame to can be checked against its brightness.
+struct Tally {
+  int frames = 0;  // settled, measured frames away from black and clipping
+  int wrong = 0;   // of those, brightness off by > 25 % from the attributed setting
+};
+
+Tally run(GstElement* pipeline) {
+  Collected c;
+  Tally t;
+  if (!nae_test::run_to_eos(pipeline, &c, 60.0)) return t;
+  std::vector<double> ratio;
+  for (const GstStructure* s : c.named("noiseawareae")) {
+    gboolean settling = TRUE, known = FALSE;
+    double e = 0, g = 0, mean = 0;
+    const char* measured = gst_structure_get_string(s, "measured");
+    if (!gst_structure_get_boolean(s, "settling", &settling) || settling ||
+        !gst_structure_get_boolean(s, "controls-known", &known) || !known ||
+        measured == nullptr || std::string(measured) != "full" ||
+        !nae_test::has_double(s, "exposure-time", &e) || !nae_test::has_double(s, "gain", &g) ||
+        !nae_test::has_double(s, "mean", &mean) || mean < 10.0 || mean > 150.0 || e <= 0.0)
+      continue;
+    ratio.push_back(mean / (e * std::pow(10.0, g / 20.0)));
+  }
+  if (ratio.empty()) return t;
+  std::vector<double> sorted = ratio;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  t.frames = static_cast<int>(ratio.size());
+  for (double r : ratio) t.wrong += std::fabs(r / median - 1.0) > 0.25;
+  return t;
+}
+
+std::string pipeline(bool live) {
+  return std::string("camsimsrc is-live=") + (live ? "true" : "false") +
+         " applied-meta=false response=linear control-delay=1 num-buffers=150 "
+         "exposure-time=1500 gain=0 ! video/x-raw,format=GRAY8,width=160,height=120,"
+         "framerate=30/1 ! queue min-threshold-buffers=5 max-size-buffers=6 max-size-bytes=0 "
+         "max-size-time=0 ! noiseawareae name=ae interval=0 settle-frames=1 hold-interval=1 ! "
+         "fakesink sync=false";
+}
+
+}  // namespace queue_attribution
+
+// Issue 16: frames waiting in a queue were captured before a command.  A live
+// source's timestamps say so and the element does not count them as settled; a
+// non-live one is attributed by count, so the same queue makes it wrong often
+// (which shows the check can fail).
+TEST_F(Actuators, LiveTimestampsKeepQueuedFramesFromBeingAttributedToANewCommand) {
+  GstElementFactory* f = gst_element_factory_find("camsimsrc");
+  if (f == nullptr) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
+  gst_object_unref(f);
+  parse(queue_attribution::pipeline(true).c_str());
+  const queue_attribution::Tally live = queue_attribution::run(pipeline_);
+  gst_element_set_state(pipeline_, GST_STATE_NULL);
+  gst_object_unref(pipeline_);
+  parse(queue_attribution::pipeline(false).c_str());
+  const queue_attribution::Tally counted = queue_attribution::run(pipeline_);
+  RecordProperty("live_wrong", std::to_string(live.wrong) + "/" + std::to_string(live.frames));
+  RecordProperty("counted_wrong",
+                 std::to_string(counted.wrong) + "/" + std::to_string(counted.frames));
+  ASSERT_GE(live.frames, 40) << "too few settled frames to judge";
+  ASSERT_GE(counted.frames, 40) << "too few settled frames to judge";
+  EXPECT_LE(live.wrong, live.frames / 50)
+      << live.wrong << " of " << live.frames << " frames scored as a setting they were not taken with";
+  EXPECT_GE(counted.wrong, 5) << "the queue should mislead count-only attribution: is it holding frames?";
+}
