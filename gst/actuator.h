@@ -87,6 +87,11 @@ class Actuator {
   // values of its latest completed request), so a command can be confirmed
   // by reading back instead of trusting settle-frames alone.
   virtual bool readback_confirms() const { return false; }
+
+  // True when apply() reads back what the device really stored (V4L2 drivers
+  // clamp a control on VIDIOC_S_EXT_CTRLS), so a silent clamp cannot happen.
+  // Otherwise the engine watches the frames for commands that change nothing.
+  virtual bool applied_is_read_back() const { return false; }
 };
 
 // The element upstream of `sinkpad` that makes the frames: follows pad peers

@@ -21,6 +21,8 @@ class V4l2Actuator : public Actuator {
   bool read(ExposureGain* current) override;
   ActuatorStatus apply(const ExposureGain& target, std::uint64_t command_id,
                        ExposureGain* applied) override;
+  // apply() reads the controls back with VIDIOC_G_EXT_CTRLS: the driver's clamped values.
+  bool applied_is_read_back() const override { return true; }
 
   struct Control {
     unsigned id = 0;  // 0: not controlled

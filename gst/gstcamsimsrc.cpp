@@ -1,6 +1,7 @@
 // camsimsrc: live simulated camera (see gstcamsimsrc.h for how to control it).
 #include "gstcamsimsrc.h"
 
+#include <algorithm>
 #include <gst/base/gstpushsrc.h>
 #include <gst/video/video.h>
 
@@ -49,6 +50,7 @@ struct Settings {
   double flicker_depth = 0.0;
   guint64 seed = 1;
   bool applied_meta = true;  // attach NaeAppliedControlsMeta (off: a camera that reports nothing)
+  double max_applied_gain_db = kGainMaxDb;  // higher commands are used as this, silently
 };
 
 }  // namespace
@@ -97,6 +99,7 @@ enum {
   PROP_SEED,
   PROP_IS_LIVE,
   PROP_APPLIED_META,
+  PROP_MAX_APPLIED_GAIN,
 };
 
 enum { SIGNAL_SET_CONTROLS, N_SIGNALS };
@@ -178,6 +181,7 @@ void set_property(GObject* object, guint prop_id, const GValue* value, GParamSpe
     case PROP_FLICKER_DEPTH: s.flicker_depth = g_value_get_double(value); break;
     case PROP_SEED: s.seed = g_value_get_uint64(value); break;
     case PROP_APPLIED_META: s.applied_meta = g_value_get_boolean(value); break;
+    case PROP_MAX_APPLIED_GAIN: s.max_applied_gain_db = g_value_get_double(value); break;
     case PROP_IS_LIVE:
       GST_OBJECT_UNLOCK(self);  // basesrc takes the object lock itself
       gst_base_src_set_live(GST_BASE_SRC(self), g_value_get_boolean(value));
@@ -209,6 +213,7 @@ void get_property(GObject* object, guint prop_id, GValue* value, GParamSpec* psp
     case PROP_FLICKER_DEPTH: g_value_set_double(value, s.flicker_depth); break;
     case PROP_SEED: g_value_set_uint64(value, s.seed); break;
     case PROP_APPLIED_META: g_value_set_boolean(value, s.applied_meta); break;
+    case PROP_MAX_APPLIED_GAIN: g_value_set_double(value, s.max_applied_gain_db); break;
     case PROP_IS_LIVE:
       GST_OBJECT_UNLOCK(self);
       g_value_set_boolean(value, gst_base_src_is_live(GST_BASE_SRC(self)));
@@ -447,8 +452,12 @@ GstFlowReturn fill(GstPushSrc* psrc, GstBuffer* buffer) {
 
   GST_OBJECT_LOCK(self);
   const bool has_command = self->command_pending;
-  const nae::ControlCommand cmd{nae::ExposureGain{self->settings->exposure_us, self->settings->gain_db},
-                                self->settings->command_id};
+  // A sensor whose gain ends below the property's range clamps silently (as
+  // libcamera's UVC handler does); the meta reports the value really used.
+  const nae::ControlCommand cmd{
+      nae::ExposureGain{self->settings->exposure_us,
+                        std::min(self->settings->gain_db, self->settings->max_applied_gain_db)},
+      self->settings->command_id};
   const bool illum_dirty = self->illumination_dirty;
   const double illumination = self->settings->illumination;
   const bool applied_meta = self->settings->applied_meta;
@@ -594,6 +603,11 @@ static void nae_cam_sim_src_class_init(NaeCamSimSrcClass* klass) {
           "Attach the exposure, gain and command id each frame was taken with "
           "(NaeAppliedControlsMeta); false: report nothing per frame, like most real cameras",
           TRUE, kMutableReady));
+  g_object_class_install_property(gobject_class, PROP_MAX_APPLIED_GAIN,
+      g_param_spec_double("max-applied-gain", "Max applied gain",
+          "Highest gain in dB the simulated sensor really applies: higher commands are used as "
+          "this, silently, like a webcam behind libcamera (the meta reports the value used)",
+          kGainMinDb, kGainMaxDb, kGainMaxDb, kMutableReady));
   g_object_class_install_property(gobject_class, PROP_IS_LIVE,
       g_param_spec_boolean("is-live", "Is live",
           "Live: frames come at the frame rate of the caps, like a camera; false: as fast as "

@@ -207,7 +207,7 @@ void Engine::apply_limits() {
     else if (controls_known_)
       l.gain_min_db = l.gain_max_db = in_effect_.value.gain_db;
   }
-  l = sanitize_limits(l, frame_interval_us_);
+  l = sanitize_limits(response_.narrow(l), frame_interval_us_);
   if (!same_limits(l, controller_->limits())) {
     GST_INFO_OBJECT(owner_, "search box: exposure %g..%g us, gain %g..%g dB", l.exposure_min_us,
                     l.exposure_max_us, l.gain_min_db, l.gain_max_db);
@@ -224,6 +224,7 @@ void Engine::classify_source(GstElement* /*self*/, GstPad* sinkpad) {
 // answer (else, e.g. before linking, try again on the first frame).
 void Engine::resolve_actuator(bool final) {
   actuator_.reset();
+  response_.reset();  // ceilings belong to one camera
   release_source();
   prepared_ = degraded_ = false;
   std::string path;
@@ -271,6 +272,7 @@ void Engine::rebind_if_source_changed() {
   have_pending_ = false;
   controls_known_ = false;
   upstream_live_ = -1;
+  response_.reset();
   in_effect_ = AppliedControls{};
   if (controller_) controller_->reset();
   resolve_actuator(true);
@@ -333,6 +335,7 @@ void Engine::start() {
 
 void Engine::stop() {
   upstream_live_ = -1;
+  response_.reset();
   pending_rt_ = GST_CLOCK_TIME_NONE;
   actuator_.reset();
   release_source();
@@ -373,6 +376,7 @@ bool Engine::captured_after_command(GstClockTime frame_rt) const {
 AppliedControls Engine::attribute(GstBuffer* buffer, GstClockTime frame_rt, bool* known,
                                   bool* settling) {
   const NaeAppliedControlsMeta* meta = nae_buffer_get_applied_controls_meta(buffer);
+  frame_had_meta_ = meta != nullptr;
   if (meta != nullptr) {
     // The source says what it applied: exact attribution.
     in_effect_ = AppliedControls{{finite(meta->exposure_us), finite(meta->gain_db)},
@@ -463,6 +467,7 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
 
   ControllerOutput out;
   if (controlling) check_source_range();
+  if (controlling && full && known && !settling) watch_response(applied, r);
   if (controlling && !full) {
     // Summary-only frame of the hold: nothing new for the controller.
     out.state = controller_->state();
@@ -609,6 +614,27 @@ GstStructure* Engine::event_structure(const char* name) const {
 void Engine::refuse_buffer(const std::string& why) {
   warn("buffer refused: " + why + " (buffers like it are passed on unanalysed, silently)",
        "buffer-size");
+}
+
+void Engine::watch_response(const AppliedControls& applied, const MetricResult& r) {
+  if (frame_had_meta_ || actuator_->applied_is_read_back()) return;
+  const double gain_before = response_.gain_ceiling_db();
+  const double exposure_before = response_.exposure_ceiling_us();
+  if (!response_.add(ResponseSample{applied.value, r.mean, r.high_clip_fraction}))
+    return;
+  // One warning per new ceiling (each restart of the search may find a lower one).
+  if (response_.gain_ceiling_db() < gain_before && actuator_->has_gain())
+    warn(fmt("the image did not change from %.1f to %.1f dB of gain: this camera applies no more "
+             "than about %.1f dB whatever its properties allow; the search box now ends there",
+             response_.last_flat_from(), response_.last_flat_to(), response_.gain_ceiling_db()),
+         fmt("gain-ceiling:%.1f", response_.gain_ceiling_db()));
+  if (response_.exposure_ceiling_us() < exposure_before && actuator_->has_exposure())
+    warn(fmt("the image did not change from %.0f to %.0f us of exposure: this camera applies no "
+             "more than about %.0f us whatever its properties allow; the search box now ends there",
+             response_.last_flat_from(), response_.last_flat_to(),
+             response_.exposure_ceiling_us()),
+         fmt("exposure-ceiling:%.0f", response_.exposure_ceiling_us()));
+  apply_limits();
 }
 
 void Engine::fill_status(Status* status) const {

@@ -16,6 +16,7 @@
 #include "control/ladder_search_controller.hpp"
 #include "control/mean_brightness_controller.hpp"
 #include "control/nelder_mead_controller.hpp"
+#include "control/response_watch.hpp"
 #include "metric/quality_metric.hpp"
 #include "metric/hold_watch.hpp"
 #include "nae-frame.h"
@@ -164,6 +165,12 @@ class Engine {
   GstClockTime pending_rt_ = GST_CLOCK_TIME_NONE;
   int upstream_live_ = -1;  // latency query answer: 1 live, 0 not, -1 not asked yet
   bool controls_known_ = false;
+  bool frame_had_meta_ = false;  // the last attributed buffer carried NaeAppliedControlsMeta
+  // Sources that may clamp silently (no meta, no true read-back): ceilings learned
+  // from commands that changed nothing in the image; they narrow the search box.
+  ResponseWatch response_;
+  // Feeds one settled, fully measured frame to response_; narrows the box when it learns.
+  void watch_response(const AppliedControls& applied, const MetricResult& r);
   // Command ids sent to the source stay increasing across controller rebuilds.
   std::uint64_t id_offset_ = 0;
   std::uint64_t last_issued_id_ = 0;

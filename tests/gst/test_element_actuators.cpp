@@ -404,3 +404,55 @@ TEST_F(Actuators, LiveTimestampsKeepQueuedFramesFromBeingAttributedToANewCommand
       << live.wrong << " of " << live.frames << " frames scored as a setting they were not taken with";
   EXPECT_GE(counted.wrong, 5) << "the queue should mislead count-only attribution: is it holding frames?";
 }
+
+// Issue 16: a camera that takes any gain and silently applies at most 12 dB (as a
+// webcam behind libcamera does), reporting nothing per frame.  On this dark scene
+// the search probes high gains; the flat steps above 12 dB must be noticed, so the
+// converged gain the element reports is one the camera really applied.  The same
+// scene on an honest camera must not produce the warning.
+struct CeilingRun {
+  std::vector<std::string> ceiling_warnings;
+  double converged_gain_db = -1.0;
+};
+
+CeilingRun run_dark_scene(Actuators* t, double max_applied_gain_db) {
+  const std::string desc =
+      "camsimsrc is-live=false applied-meta=false scene-brightness=0.004 read-noise=1 "
+      "num-buffers=240 max-applied-gain=" + std::to_string(max_applied_gain_db) +
+      " ! video/x-raw,format=GRAY8,width=160,height=120,framerate=30/1 ! "
+      "noiseawareae name=ae interval=0 ! fakesink sync=false";
+  GError* err = nullptr;
+  GstElement* pipeline = gst_parse_launch(desc.c_str(), &err);
+  CeilingRun out;
+  if (pipeline == nullptr) {
+    ADD_FAILURE() << (err ? err->message : "parse failed");
+    g_clear_error(&err);
+    return out;
+  }
+  Collected c;
+  EXPECT_TRUE(nae_test::run_to_eos(pipeline, &c, 60.0));
+  gst_element_set_state(pipeline, GST_STATE_NULL);
+  gst_object_unref(pipeline);
+  for (const std::string& w : c.warnings)
+    if (w.find("applies no more than") != std::string::npos) out.ceiling_warnings.push_back(w);
+  for (const GstStructure* s : c.named("noiseawareae-converged"))
+    nae_test::has_double(s, "gain", &out.converged_gain_db);
+  (void)t;
+  return out;
+}
+
+TEST_F(Actuators, SilentGainClampIsLearnedFromTheFrames) {
+  GstElementFactory* f = gst_element_factory_find("camsimsrc");
+  if (f == nullptr) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
+  gst_object_unref(f);
+  const CeilingRun clamped = run_dark_scene(this, 12.0);
+  ASSERT_FALSE(clamped.ceiling_warnings.empty()) << "the flat gain steps above 12 dB went unnoticed";
+  EXPECT_NE(clamped.ceiling_warnings[0].find("dB of gain"), std::string::npos)
+      << clamped.ceiling_warnings[0];
+  ASSERT_GE(clamped.converged_gain_db, 0.0) << "no convergence";
+  EXPECT_LE(clamped.converged_gain_db, 12.5)
+      << "reports a gain the camera never applied";
+  const CeilingRun honest = run_dark_scene(this, 48.0);
+  EXPECT_TRUE(honest.ceiling_warnings.empty()) << honest.ceiling_warnings[0];
+  ASSERT_GE(honest.converged_gain_db, 0.0) << "no convergence";
+}

@@ -146,6 +146,6 @@ TEST(ElementDocs, EveryPropertyDocumentedWithTypeRangeDefaultAndMutability) {
   check_element_docs("noiseawareae", 61);
 }
 
-TEST(ElementDocs, EveryCamsimsrcPropertyDocumented) { check_element_docs("camsimsrc", 18); }
+TEST(ElementDocs, EveryCamsimsrcPropertyDocumented) { check_element_docs("camsimsrc", 19); }
 
 }  // namespace

@@ -21,6 +21,7 @@
 #include "control/ladder_search_controller.hpp"
 #include "control/mean_brightness_controller.hpp"
 #include "control/nelder_mead_controller.hpp"
+#include "control/response_watch.hpp"
 #include "metric/hold_watch.hpp"
 #include "metric/pca_noise_estimator.hpp"
 #include "metric/quality_metric.hpp"
@@ -136,6 +137,14 @@ std::map<std::string, Registry> registries() {
         {"z", num(d.z)}};
   }
   {
+    const ResponseWatchParams d;
+    r["ResponseWatchParams"] = {
+        {"min_step_db", num(d.min_step_db)}, {"flat_fraction", num(d.flat_fraction)},
+        {"min_mean", num(d.min_mean)}, {"max_mean", num(d.max_mean)},
+        {"max_clip_fraction", num(d.max_clip_fraction)},
+        {"confirmations", num(d.confirmations)}, {"min_frames", num(d.min_frames)}};
+  }
+  {
     // Quoted in prose only (the PCA estimator section).
     const PcaNoiseParams d;
     r["PcaNoiseParams"] = {
@@ -247,7 +256,7 @@ TEST(AlgorithmDoc, ParameterTablesMatchTheCode) {
   }
   for (const char* t : {"MetricParams", "NelderMeadParams", "MeanBrightnessParams",
                         "GradientAscentParams", "SensorParams", "LadderSearchParams",
-                        "HoldWatchParams"})
+                        "HoldWatchParams", "ResponseWatchParams"})
     EXPECT_TRUE(seen_tables.count(t)) << "no table for " << t;
 }
 

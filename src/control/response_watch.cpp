@@ -1,0 +1,96 @@
+#include "control/response_watch.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace nae {
+
+namespace {
+
+constexpr std::size_t kGroupsKept = 6;  // enough to pair a probe with its neighbours
+
+bool same(double a, double b, double tolerance) { return std::fabs(a - b) <= tolerance; }
+
+}  // namespace
+
+bool ResponseWatchParams::valid() const {
+  return min_step_db > 0.0 && flat_fraction > 0.0 && flat_fraction < 1.0 && min_mean >= 0.0 &&
+         max_mean > min_mean && max_clip_fraction >= 0.0 && max_clip_fraction < 1.0 &&
+         confirmations >= 1 && min_frames >= 1;
+}
+
+ResponseWatch::ResponseWatch(const ResponseWatchParams& params)
+    : p_(params.valid() ? params : ResponseWatchParams{}) {}
+
+void ResponseWatch::reset() { *this = ResponseWatch(p_); }
+
+bool ResponseWatch::informative(const ResponseSample& s) const {
+  return std::isfinite(s.mean) && s.mean >= p_.min_mean && s.mean <= p_.max_mean &&
+         s.high_clip_fraction <= p_.max_clip_fraction;
+}
+
+bool ResponseWatch::add(const ResponseSample& s) {
+  if (!std::isfinite(s.applied.exposure_us) || !std::isfinite(s.applied.gain_db) ||
+      s.applied.exposure_us <= 0.0)
+    return false;
+  const bool new_setting = groups_.empty() ||
+                           !same(groups_.back().at.exposure_us, s.applied.exposure_us,
+                                 1e-6 * s.applied.exposure_us) ||
+                           !same(groups_.back().at.gain_db, s.applied.gain_db, 1e-6);
+  bool lowered = false;
+  if (new_setting) {
+    // The previous group is complete: compare it with the ones before it.
+    if (groups_.size() >= 2) {
+      const Group& done = groups_.back();
+      for (std::size_t i = 0; i + 1 < groups_.size(); ++i) lowered = compare(groups_[i], done) || lowered;
+    }
+    groups_.push_back(Group{s.applied});
+    if (groups_.size() > kGroupsKept) groups_.erase(groups_.begin());
+  }
+  Group& g = groups_.back();
+  g.mean_sum += s.mean;
+  ++g.frames;
+  g.informative = g.informative && informative(s);
+  return lowered;
+}
+
+bool ResponseWatch::compare(const Group& a, const Group& b) {
+  if (!a.informative || !b.informative || a.frames < p_.min_frames || b.frames < p_.min_frames)
+    return false;
+  const double rel = std::fabs(b.mean() / a.mean() - 1.0);
+  if (rel >= p_.flat_fraction) return false;
+  const double gain_step = b.at.gain_db - a.at.gain_db;
+  const double exposure_step = 20.0 * std::log10(b.at.exposure_us / a.at.exposure_us);
+  // One axis moved by a visible step, the other held.
+  if (same(exposure_step, 0.0, 0.05) && std::fabs(gain_step) >= p_.min_step_db)
+    return flat_step(std::min(a.at.gain_db, b.at.gain_db), std::max(a.at.gain_db, b.at.gain_db), true);
+  if (same(gain_step, 0.0, 0.05) && std::fabs(exposure_step) >= p_.min_step_db)
+    return flat_step(std::min(a.at.exposure_us, b.at.exposure_us),
+                     std::max(a.at.exposure_us, b.at.exposure_us), false);
+  return false;
+}
+
+// A flat step from `lower` to `upper`: the camera's maximum is at most about `lower`.
+// Ceilings only come down, and only after `confirmations` flat steps below the current
+// one; the highest lower end among them is taken, so one wrong step cannot cut deeper.
+bool ResponseWatch::flat_step(double lower, double upper, bool gain_axis) {
+  double& ceiling = gain_axis ? gain_ceiling_db_ : exposure_ceiling_us_;
+  unsigned& count = gain_axis ? gain_flat_ : exposure_flat_;
+  double& top = gain_axis ? gain_flat_top_ : exposure_flat_top_;
+  if (lower >= ceiling) return false;  // already known: nothing above the ceiling is commanded
+  top = count == 0 ? lower : std::max(top, lower);
+  if (++count < p_.confirmations) return false;
+  ceiling = top;
+  count = 0;
+  last_from_ = lower;
+  last_to_ = upper;
+  return true;
+}
+
+ControlLimits ResponseWatch::narrow(ControlLimits l) const {
+  l.exposure_max_us = std::max(l.exposure_min_us, std::min(l.exposure_max_us, exposure_ceiling_us_));
+  l.gain_max_db = std::max(l.gain_min_db, std::min(l.gain_max_db, gain_ceiling_db_));
+  return l;
+}
+
+}  // namespace nae
