@@ -42,32 +42,53 @@ bool ResponseWatch::add(const ResponseSample& s) {
     // The previous group is complete: compare it with the ones before it.
     if (groups_.size() >= 2) {
       const Group& done = groups_.back();
-      for (std::size_t i = 0; i + 1 < groups_.size(); ++i) lowered = compare(groups_[i], done) || lowered;
+      for (std::size_t i = 0; i + 1 < groups_.size(); ++i)
+        lowered = compare(groups_[i], done, i + 2 == groups_.size()) || lowered;
     }
     groups_.push_back(Group{s.applied});
     if (groups_.size() > kGroupsKept) groups_.erase(groups_.begin());
   }
   Group& g = groups_.back();
+  g.mean_min = g.frames ? std::min(g.mean_min, s.mean) : s.mean;
+  g.mean_max = g.frames ? std::max(g.mean_max, s.mean) : s.mean;
   g.mean_sum += s.mean;
   ++g.frames;
   g.informative = g.informative && informative(s);
   return lowered;
 }
 
-bool ResponseWatch::compare(const Group& a, const Group& b) {
-  if (!a.informative || !b.informative || a.frames < p_.min_frames || b.frames < p_.min_frames)
-    return false;
-  const double rel = std::fabs(b.mean() / a.mean() - 1.0);
-  if (rel >= p_.flat_fraction) return false;
+// `adjacent`: b came right after a.  A frame still showing a's setting but counted as
+// b's (settle-frames too small) copies a's brightness, so a flat step between
+// neighbours counts only when b's frames agree over at least min_frames frames.
+bool ResponseWatch::compare(const Group& a, const Group& b, bool adjacent) {
+  auto settled = [this](const Group& g) {
+    return g.frames >= p_.min_frames && g.mean_max - g.mean_min < p_.flat_fraction * g.mean();
+  };
+  if (!a.informative || !b.informative || a.frames == 0 || b.frames == 0) return false;
+  const bool flat = std::fabs(b.mean() / a.mean() - 1.0) < p_.flat_fraction;
   const double gain_step = b.at.gain_db - a.at.gain_db;
   const double exposure_step = 20.0 * std::log10(b.at.exposure_us / a.at.exposure_us);
   // One axis moved by a visible step, the other held.
-  if (same(exposure_step, 0.0, 0.05) && std::fabs(gain_step) >= p_.min_step_db)
-    return flat_step(std::min(a.at.gain_db, b.at.gain_db), std::max(a.at.gain_db, b.at.gain_db), true);
-  if (same(gain_step, 0.0, 0.05) && std::fabs(exposure_step) >= p_.min_step_db)
-    return flat_step(std::min(a.at.exposure_us, b.at.exposure_us),
-                     std::max(a.at.exposure_us, b.at.exposure_us), false);
-  return false;
+  bool gain_axis;
+  double lower, upper;
+  if (same(exposure_step, 0.0, 0.05) && std::fabs(gain_step) >= p_.min_step_db) {
+    gain_axis = true;
+    lower = std::min(a.at.gain_db, b.at.gain_db);
+    upper = std::max(a.at.gain_db, b.at.gain_db);
+  } else if (same(gain_step, 0.0, 0.05) && std::fabs(exposure_step) >= p_.min_step_db) {
+    gain_axis = false;
+    lower = std::min(a.at.exposure_us, b.at.exposure_us);
+    upper = std::max(a.at.exposure_us, b.at.exposure_us);
+  } else {
+    return false;
+  }
+  if (!flat) {
+    double& from = gain_axis ? gain_responds_from_ : exposure_responds_from_;
+    from = std::min(from, lower);
+    return false;
+  }
+  if (adjacent && !settled(b)) return false;
+  return flat_step(lower, upper, gain_axis);
 }
 
 // A flat step from `lower` to `upper`: the camera's maximum is at most about `lower`.
@@ -78,6 +99,7 @@ bool ResponseWatch::flat_step(double lower, double upper, bool gain_axis) {
   unsigned& count = gain_axis ? gain_flat_ : exposure_flat_;
   double& top = gain_axis ? gain_flat_top_ : exposure_flat_top_;
   if (lower >= ceiling) return false;  // already known: nothing above the ceiling is commanded
+  if (lower <= (gain_axis ? gain_responds_from_ : exposure_responds_from_)) return false;
   top = count == 0 ? lower : std::max(top, lower);
   if (++count < p_.confirmations) return false;
   ceiling = top;

@@ -37,8 +37,11 @@ struct ResponseWatchParams {
   double max_clip_fraction = 0.02;
   // Flat steps needed before a ceiling is set (one could be a scene change).
   unsigned confirmations = 2;
-  // Frames of one setting averaged before it is compared.
-  unsigned min_frames = 1;
+  // Frames of one setting needed before it can show a flat step against the setting
+  // right before it; they must agree within flat_fraction (a frame of the previous
+  // setting attributed to this one, as a miscounted settle gives, would otherwise
+  // make a real step look flat).
+  unsigned min_frames = 2;
 
   bool valid() const;
 };
@@ -71,18 +74,24 @@ class ResponseWatch {
   struct Group {  // consecutive frames of one setting
     ExposureGain at;
     double mean_sum = 0.0;
+    double mean_min = 0.0, mean_max = 0.0;
     unsigned frames = 0;
     bool informative = true;
     double mean() const { return frames ? mean_sum / frames : 0.0; }
   };
   bool informative(const ResponseSample& s) const;
-  bool compare(const Group& a, const Group& b);
+  bool compare(const Group& a, const Group& b, bool adjacent);
   bool flat_step(double lower, double upper, bool gain_axis);
 
   ResponseWatchParams p_;
   std::vector<Group> groups_;  // the last few settings, newest last
   double exposure_ceiling_us_ = std::numeric_limits<double>::infinity();
   double gain_ceiling_db_ = std::numeric_limits<double>::infinity();
+  // Lowest lower end of a step that did change the image, per axis: a ceiling needs
+  // evidence that the axis responds below it (an axis that never responds is dead,
+  // which is not a ceiling).
+  double exposure_responds_from_ = std::numeric_limits<double>::infinity();
+  double gain_responds_from_ = std::numeric_limits<double>::infinity();
   // Flat steps seen per axis and the highest lower end among them.
   unsigned exposure_flat_ = 0, gain_flat_ = 0;
   double exposure_flat_top_ = 0.0, gain_flat_top_ = -std::numeric_limits<double>::infinity();

@@ -121,3 +121,35 @@ TEST(ResponseWatch, InvalidParamsFallBackToDefaults) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ResponseWatch, AnAxisThatNeverRespondsIsNotACeiling) {
+  // A source whose image ignores gain entirely: dead, not clamped.
+  ClampingCamera cam;
+  cam.gain_max_db = 0.0;
+  ResponseWatch w;
+  for (double g : {3.0, 9.0, 15.0, 21.0, 12.0, 6.0}) probe(&w, &cam, 200.0, g);
+  probe(&w, &cam, 400.0, 0.0);
+  EXPECT_TRUE(std::isinf(w.gain_ceiling_db()));
+}
+
+TEST(ResponseWatch, FramesOfThePreviousSettingInAGroupKeepItOut) {
+  // Miscounted settling: each group starts with two frames still showing the previous
+  // setting, which would make every step look flat against its predecessor.
+  ClampingCamera cam;
+  ResponseWatch w;
+  double prev_gain = 0.0;
+  for (double g : {0.0, 6.0, 12.0, 18.0, 24.0, 2.0, 8.0}) {
+    for (int i = 0; i < 2; ++i) {
+      ResponseSample stale = cam.frame(200.0, prev_gain);
+      stale.applied.gain_db = g;
+      w.add(stale);
+    }
+    probe(&w, &cam, 200.0, g, 2);
+    prev_gain = g;
+  }
+  EXPECT_TRUE(std::isinf(w.gain_ceiling_db()));
+}
+
+}  // namespace
