@@ -30,4 +30,7 @@ if have_opencv_features
     dependencies: [nae_sim_dep, opencv_features_dep])
 endif
 
+# Emulated UVC webcam (issue 16).
+subdir('uvc')
+
 subdir('tools')

@@ -53,3 +53,12 @@ if have_opencv_features
   nae_task_eval_exe = executable('nae-task-eval', 'nae_task_eval.cpp',
     dependencies: [nae_task_dep], install: true)
 endif
+
+# nae-uvc-cam (issue 16): an emulated UVC webcam behind the camera simulator, the USB
+# device side of QEMU's usb-redir on a unix socket (the uvcvideo VM test).  Optional:
+# needs libusbredirparser-dev (scripts/deps vm).
+nae_uvc_cam_usbredir_dep = dependency('libusbredirparser-0.5', required: get_option('usbredir'))
+if nae_uvc_cam_usbredir_dep.found()
+  nae_uvc_cam_exe = executable('nae-uvc-cam', 'nae_uvc_cam.cpp',
+    dependencies: [nae_uvc_dep, nae_uvc_cam_usbredir_dep])
+endif

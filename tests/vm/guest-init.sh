@@ -1,8 +1,10 @@
 #!/bin/busybox sh
-# /init of the vivid test guest (see make-guest.sh and run-vivid.sh).
-# Loads vivid and 9p, mounts the host's root read-only, chroots into it and
-# runs the script named by nae_run= on the kernel command line; its exit
-# status goes to nae_out/exit-status (a writable share) and the console.
+# /init of the VM test guest (see make-guest.sh and run-vm.sh).
+# Loads 9p and the modules named by nae_load= on the kernel command line
+# (comma-separated; module parameters after colons: vivid:n_devs=1:node_types=0x1),
+# mounts the host's root read-only, chroots into it and runs the script named
+# by nae_run=; its exit status goes to nae_out/exit-status (a writable share)
+# and the console.
 /bin/busybox --install -s /bin
 export PATH=/bin:/sbin
 mount -t proc proc /proc
@@ -20,6 +22,7 @@ for arg in $(cat /proc/cmdline); do
     nae_run=*) run=${arg#nae_run=} ;;
     nae_out=*) out=${arg#nae_out=} ;;
     nae_build=*) build=${arg#nae_build=} ;;
+    nae_load=*) load=${arg#nae_load=} ;;
   esac
 done
 if [ -z "$run" ] || [ -z "$out" ] || [ -z "$build" ]; then
@@ -30,8 +33,10 @@ fi
 for m in virtio_pci 9pnet_virtio 9p; do
   modprobe $m || { echo "init: modprobe $m failed"; finish 91; }
 done
-# One vivid instance with only a video capture node: /dev/video0.
-modprobe vivid n_devs=1 node_types=0x1 || { echo "init: modprobe vivid failed"; finish 92; }
+for spec in $(echo "$load" | tr ',' ' '); do
+  # shellcheck disable=SC2046  # the parameters are meant to split
+  modprobe $(echo "$spec" | tr ':' ' ') || { echo "init: modprobe $spec failed"; finish 92; }
+done
 
 ninep=trans=virtio,version=9p2000.L,msize=262144
 i=0

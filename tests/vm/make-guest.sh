@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# Prepares the QEMU guest for the vivid test: downloads Debian's kernel package
+# Prepares the QEMU guest of the VM tests: downloads Debian's kernel package
 # (never installed on the host), unpacks it and builds a small initramfs with
-# busybox, the modules vivid and 9p-over-virtio need, and tests/vm/guest-init.sh.
+# busybox, the modules 9p-over-virtio, vivid (vivid test) and ehci-pci + uvcvideo
+# (the emulated UVC webcam test) need, and tests/vm/guest-init.sh.  One initramfs
+# serves both tests: the kernel command line says which modules to load.
 # Everything is cached in CACHE_DIR; a cached guest is reused while the kernel
 # package and guest-init.sh stay the same.
 # Usage: make-guest.sh CACHE_DIR    Prints "KERNEL INITRD" on stdout; logs on stderr.
@@ -71,7 +73,7 @@ moddir=lib/modules/$kver
 depmod -b "$work/pkg" "$kver"
 
 # The wanted modules and everything they depend on, from modules.dep.
-wanted=(virtio_pci 9pnet_virtio 9p vivid)
+wanted=(virtio_pci 9pnet_virtio 9p vivid ehci-pci uvcvideo)
 mapfile -t files < <(
   for m in "${wanted[@]}"; do
     line=$(grep -E "(^|/)${m}\.ko(\.[a-z]+)?:" "$work/pkg/$moddir/modules.dep") ||

@@ -3,7 +3,8 @@
 # other timing-sensitive tests should not compete with it.
 if is_variable('nae_gst_plugin')
   test('vivid-v4l2', find_program('bash'),
-    args: [files('run-vivid.sh'), meson.project_build_root()],
+    args: [files('run-vm.sh'), meson.project_build_root(), 'vivid', files('guest-tests.sh'),
+           'vivid:n_devs=1:node_types=0x1'],
     env: {'NAE_BUILD_DIR': meson.project_build_root()},
     depends: nae_gst_plugin,
     suite: 'vm',
