@@ -4,6 +4,7 @@ gmock_dep = dependency('gmock', required: false)
 subdir('metric')
 subdir('control')
 subdir('sim')
+subdir('uvc')
 if gst_dep.found()
   subdir('gst')
 endif

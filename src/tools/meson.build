@@ -10,7 +10,7 @@ if nae_gst_bench_gst_dep.found()
 endif
 
 # nae-sim (B): closed-loop simulator + controller runs and metric surface sweeps.
-executable('nae-sim', 'nae_sim.cpp', 'nae_sim_bench.cpp',
+nae_sim_exe = executable('nae-sim', 'nae_sim.cpp', 'nae_sim_bench.cpp',
   dependencies: [nae_sim_dep])
 
 # nae-score (A): score image files with the metric (OpenCV only for decoding).

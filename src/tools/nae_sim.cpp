@@ -54,6 +54,7 @@ struct Options {
   unsigned sweep_gains = 25;
   unsigned sweep_seeds = 3;
   std::string surface_csv;
+  std::vector<ExposureGain> score_at;  // --score-at US:DB (repeatable)
   bool quiet = false;
   unsigned stop_after = 0;
   unsigned bench_scenes = 0;     // --bench N: N procedural scenes x --bench-starts
@@ -94,6 +95,8 @@ void usage(std::FILE* out) {
       "  --sweep                 metric surface instead of a run\n"
       "  --sweep-exposures N --sweep-gains N --sweep-seeds N   grid (41 x 25, 3 seeds)\n"
       "  --surface-csv FILE      write the sweep surface as CSV\n"
+      "  --score-at US:DB        score of one setting, averaged like a sweep point (repeatable;\n"
+      "                          printed before the sweep's lines, or instead of a run)\n"
       "  --bench N               convergence statistics: N procedural scenes (dim..bright)\n"
       "  --bench-starts N        random starts per scene (2); --bench-file FILE adds a photo\n"
       "  --bench-controllers A,B run several controllers on the same scenes and starts\n"
@@ -206,6 +209,14 @@ bool parse(int argc, char** argv, Options* o) {
     else if (a == "--sweep-exposures") uns(&o->sweep_exposures);
     else if (a == "--sweep-gains") uns(&o->sweep_gains);
     else if (a == "--sweep-seeds") uns(&o->sweep_seeds);
+    else if (a == "--score-at") {
+      const std::string at = v;
+      const std::size_t colon = at.find(':');
+      ExposureGain p;
+      ok = colon != std::string::npos && parse_double(at.substr(0, colon).c_str(), &p.exposure_us) &&
+           parse_double(at.substr(colon + 1).c_str(), &p.gain_db);
+      if (ok) o->score_at.push_back(p);
+    }
     else if (a == "--surface-csv") o->surface_csv = v;
     else if (a == "--bench") uns(&o->bench_scenes);
     else if (a == "--bench-starts") uns(&o->bench_starts);
@@ -338,6 +349,15 @@ int main(int argc, char** argv) {
   }
   CameraSimulator sim(std::move(loaded.scene), sp);
   const PixelFormat fmt = o.channels == 3 ? PixelFormat::RGB : PixelFormat::GRAY8;
+
+  for (const ExposureGain& at : o.score_at) {
+    const SweepPoint p = score_point(sim, metric, sim.clamp(at), std::max(1u, o.sweep_seeds), fmt);
+    std::printf("{\"score_at\":true,\"exposure_us\":%s,\"gain_db\":%s,\"score\":%s,\"mean\":%s,"
+                "\"valid\":%s}\n",
+                num(p.value.exposure_us).c_str(), num(p.value.gain_db).c_str(), num(p.score).c_str(),
+                num(p.mean).c_str(), p.valid ? "true" : "false");
+  }
+  if (!o.score_at.empty() && !o.sweep) return 0;
 
   if (o.sweep) {
     SweepGrid grid;

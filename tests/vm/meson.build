@@ -1,5 +1,5 @@
-# Integration test on a real V4L2 driver: vivid in a QEMU guest (issue 6).
-# Runs alone (is_parallel: false): the emulated guest needs both cores, and
+# Integration tests on real V4L2 drivers in a QEMU guest: vivid (issue 6), and
+# uvcvideo with nae-uvc-cam as the webcam (issue 16).  Each runs alone (is_parallel: false): the emulated guest needs both cores, and
 # other timing-sensitive tests should not compete with it.
 if is_variable('nae_gst_plugin')
   test('vivid-v4l2', find_program('bash'),
@@ -7,6 +7,20 @@ if is_variable('nae_gst_plugin')
            'vivid:n_devs=1:node_types=0x1'],
     env: {'NAE_BUILD_DIR': meson.project_build_root()},
     depends: nae_gst_plugin,
+    suite: 'vm',
+    timeout: 300,
+    is_parallel: false)
+endif
+
+# uvcvideo + nae-uvc-cam: needs the emulator (libusbredirparser-dev, scripts/deps vm;
+# run-uvc.sh skips, naming the package, when it is not built) and nae-sim for the
+# sweep the converged setting is judged against.
+if is_variable('nae_gst_plugin')
+  test('uvc-v4l2', find_program('bash'),
+    args: [files('run-uvc.sh'), meson.project_build_root()],
+    env: {'NAE_BUILD_DIR': meson.project_build_root()},
+    depends: [nae_gst_plugin, nae_sim_exe] +
+             (is_variable('nae_uvc_cam_exe') ? [nae_uvc_cam_exe] : []),
     suite: 'vm',
     timeout: 300,
     is_parallel: false)

@@ -42,7 +42,7 @@ def check(ok, what):
 def ctl_get(dev, names):
     out = subprocess.run(["v4l2-ctl", "-d", dev, "--get-ctrl=" + ",".join(names)],
                          capture_output=True, text=True, check=True).stdout
-    values = dict(re.findall(r"^(\w+): (-?\d+)$", out, re.M))
+    values = dict(re.findall(r"^(\w+): (-?\d+)\b", out, re.M))
     return {n: int(values[n]) for n in names if n in values}
 
 
@@ -56,13 +56,19 @@ def element_fields(structure):
             for i in range(structure.n_fields())}
 
 
-def run_pipeline(dev, props, frames, on_frame=None):
+def run_pipeline(dev, props, frames, on_frame=None, caps=CAPS, on_buffer=None):
     """Runs v4l2src ! noiseawareae ! fakesink to EOS.  Returns (frame
-    messages, event messages, warnings, errors, reached EOS)."""
+    messages, event messages, warnings, errors, reached EOS).  on_buffer(buffer)
+    is called from a probe on the element's source pad (streaming thread)."""
     desc = ("v4l2src device=%s num-buffers=%d ! %s ! noiseawareae name=nae %s ! fakesink"
-            % (dev, frames, CAPS, props))
+            % (dev, frames, caps, props))
     print("pipeline: " + desc)
     pipeline = Gst.parse_launch(desc)
+    if on_buffer is not None:
+        def probe(_pad, info):
+            on_buffer(info.get_buffer())
+            return Gst.PadProbeReturn.OK
+        pipeline.get_by_name("nae").get_static_pad("src").add_probe(Gst.PadProbeType.BUFFER, probe)
     bus = pipeline.get_bus()
     msgs, events, warnings, errors = [], [], [], []
     eos = False

@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# Integration test on the real uvcvideo driver (issue 16): starts nae-uvc-cam (the
+# emulated UVC webcam) on a unix socket, boots the VM guest (run-vm.sh) with it on
+# an emulated EHCI controller through QEMU's usb-redir, runs guest-uvc.sh there,
+# then judges on the host (uvc_check.py verify): the camera's log and the ground
+# truth stamped into the frames against what the element believed, and the
+# converged setting against nae-sim's sweep of the same scene.
+# Usage: run-uvc.sh BUILD_DIR    Exit: 0 pass, 1 fail, 77 skip (as run-vm.sh).
+set -euo pipefail
+
+here=$(cd "$(dirname "$0")" && pwd)
+build=$(cd "${1:?usage: run-uvc.sh BUILD_DIR}" && pwd -P)
+cam=$build/src/tools/nae-uvc-cam
+sim=$build/src/tools/nae-sim
+[[ -x $cam ]] || { echo "SKIP: nae-uvc-cam not built (install libusbredirparser-dev, e.g. scripts/deps vm, and reconfigure)"; exit 77; }
+[[ -x $sim ]] || { echo "FAIL: $sim not built"; exit 1; }
+work=$build/tests/vm
+mkdir -p "$work"
+sock=$work/uvc-cam.sock
+camlog=$work/uvc-cam.jsonl
+start=$SECONDS
+
+read -r -a cam_args < <(python3 "$here/uvc_check.py" camera-args)
+echo "camera: nae-uvc-cam ${cam_args[*]}"
+"$cam" --socket "$sock" --log "$camlog" --accept-timeout 200 "${cam_args[@]}" 2>"$work/uvc-cam.stderr" &
+cam_pid=$!
+trap 'kill "$cam_pid" 2>/dev/null || true' EXIT
+for _ in $(seq 100); do
+  [[ -S $sock ]] && break
+  kill -0 "$cam_pid" 2>/dev/null || break
+  sleep 0.1
+done
+[[ -S $sock ]] || { cat "$work/uvc-cam.stderr"; echo "FAIL: nae-uvc-cam did not listen on $sock"; exit 1; }
+
+set +e
+bash "$here/run-vm.sh" "$build" uvc "$here/guest-uvc.sh" ehci_pci,uvcvideo \
+  -device usb-ehci,id=ehci -chardev "socket,id=ur,path=$sock" -device usb-redir,chardev=ur,bus=ehci.0
+vm_rc=$?
+set -e
+wait "$cam_pid"
+cam_rc=$?
+trap - EXIT
+sed 's/^/camera: /' "$work/uvc-cam.stderr"
+((vm_rc != 77)) || exit 77
+((cam_rc == 0)) || echo "FAIL: nae-uvc-cam exited with $cam_rc"
+results=$work/uvc-run/uvc-results.json
+verdict=1
+if [[ -f $results ]]; then
+  python3 "$here/uvc_check.py" verify "$camlog" "$results" "$sim" && verdict=0
+else
+  echo "FAIL: the guest wrote no $results"
+fi
+echo "uvc: whole test took $((SECONDS - start)) s"
+((vm_rc == 0 && cam_rc == 0 && verdict == 0)) && { echo "uvc: PASS"; exit 0; }
+echo "FAIL: vm $vm_rc, camera $cam_rc, verdict $verdict"
+exit 1

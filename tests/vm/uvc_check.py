@@ -1,0 +1,278 @@
+#!/usr/bin/python3
+"""noiseawareae on the real uvcvideo driver, with nae-uvc-cam as the webcam (issue 16).
+
+Usage:
+  uvc_check.py camera-args             the nae-uvc-cam options of the test (run-uvc.sh)
+  uvc_check.py guest OUT_DIR           in the guest: v4l2src ! noiseawareae ! fakesink on
+                                       the emulated camera; writes OUT_DIR/uvc-results.json
+  uvc_check.py verify CAMERA_LOG RESULTS NAE_SIM
+                                       on the host, after the guest: what the element
+                                       believed against the camera's ground truth, and the
+                                       converged setting against the scene's sweep
+
+The camera stamps each frame's sensor frame number, exposure (100 us codes) and
+gain code into its last 8 rows (src/uvc/uvc_stamp.hpp); the guest reads them in a
+probe after the element, keyed by buffer timestamp, so no sequence number is
+trusted.  The element analyses only the rows above the stamp (roi-height).
+"""
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+
+# The emulated camera (nae-uvc-cam) and the same scene for nae-sim's sweep.
+SCENE_SEED = 1
+BRIGHTNESS = 8.0            # e-/us of a white pixel
+WIDTH, HEIGHT = 320, 240
+STAMP_ROWS = 8
+STAMP_BITS = 80
+FPS = 30
+# A set value is in the picture two frames later; NAE_UVC_DELAY overrides it for
+# experiments (a camera slower than settle-frames must fail the attribution check).
+DELAY_FRAMES = int(os.environ.get("NAE_UVC_DELAY", "2"))
+EXPOSURE_UNIT_US = 100.0    # exposure_time_absolute
+GAIN_MAX_CODE = 240
+GAIN_DB_PER_CODE = 0.1      # what nae-uvc-cam simulates; the element's gain-db-per-unit default
+EXPOSURE_DEFAULT_CODE = 100
+FRAMES = 150
+SETTLE_FRAMES = 3           # the element's default for v4l2src
+# The verdict: converged score >= best - TOLERANCE * (best - median) of the sweep.
+TOLERANCE = 0.10
+SWEEP = ["--sweep-exposures", "21", "--sweep-gains", "13", "--sweep-seeds", "2"]
+
+
+def camera_args():
+    return ["--seed", str(SCENE_SEED), "--brightness", str(BRIGHTNESS), "--width", str(WIDTH),
+            "--height", str(HEIGHT), "--fps", str(FPS), "--delay", str(DELAY_FRAMES),
+            "--gain-max", str(GAIN_MAX_CODE), "--gain-db-per-code", str(GAIN_DB_PER_CODE),
+            "--exposure-default", str(EXPOSURE_DEFAULT_CODE)]
+
+
+def decode_stamp(rows):
+    """Ground truth from the last STAMP_ROWS rows of a YUYV frame (bytes), or None."""
+    stride = 2 * WIDTH
+    block = WIDTH // STAMP_BITS
+    bits = []
+    for b in range(STAMP_BITS):
+        total = n = 0
+        for y in range(1, STAMP_ROWS - 1):
+            row = y * stride
+            for x in range(b * block, (b + 1) * block):
+                total += rows[row + 2 * x]
+                n += 1
+        bits.append(1 if 2 * total > n * (16 + 235) else 0)
+
+    def take(start, count):
+        v = 0
+        for bit in bits[start:start + count]:
+            v = (v << 1) | bit
+        return v
+    if take(0, 8) != 0xA5:
+        return None
+    frame, exposure, gain, check = take(8, 24), take(32, 16), take(48, 16), take(64, 16)
+    expect = (0x5A5A ^ (frame & 0xFFFF) ^ (frame >> 16) ^ exposure ^
+              (((gain << 5) | (gain >> 11)) & 0xFFFF)) & 0xFFFF
+    if check != expect:
+        return None
+    return {"frame": frame, "exposure_100us": exposure, "gain_code": gain}
+
+
+# ---------------------------------------------------------------- guest side
+
+def find_camera():
+    """The uvcvideo capture node of nae-uvc-cam, waiting up to 30 s for enumeration."""
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 30.0:
+        base = "/sys/class/video4linux"
+        for node in sorted(os.listdir(base)) if os.path.isdir(base) else []:
+            try:
+                name = open(os.path.join(base, node, "name")).read()
+                index = open(os.path.join(base, node, "index")).read().strip()
+            except OSError:
+                continue
+            if "nae-uvc-cam" in name and index == "0" and os.path.exists("/dev/" + node):
+                return "/dev/" + node, time.monotonic() - t0
+        time.sleep(0.2)
+    return None, time.monotonic() - t0
+
+
+def guest(out_dir):
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import vivid_check as vc  # the vivid test's pipeline runner and helpers
+
+    dev, waited = find_camera()
+    if not vc.check(dev is not None, "uvcvideo bound nae-uvc-cam (%.1f s)" % waited):
+        return 1
+    print("camera: %s" % dev)
+    ctrls = subprocess.run(["v4l2-ctl", "-d", dev, "--list-ctrls-menus"], capture_output=True,
+                           text=True).stdout
+    print(ctrls)
+    for name in ("auto_exposure", "exposure_time_absolute", "gain"):
+        vc.check(re.search(r"^\s*%s 0x" % name, ctrls, re.M) is not None,
+                 "v4l2-ctl lists %s" % name)
+    before = vc.ctl_get(dev, ["auto_exposure", "exposure_time_absolute", "gain"])
+    vc.check(before.get("auto_exposure") == 3, "the camera starts in aperture priority (%s)" % before)
+
+    vc.Gst.init(None)
+    stamps = {}
+
+    def on_buffer(buf):
+        size = buf.get_size()
+        rows = buf.extract_dup(size - STAMP_ROWS * 2 * WIDTH, STAMP_ROWS * 2 * WIDTH)
+        stamps[buf.pts] = decode_stamp(rows)
+
+    caps = "video/x-raw,format=YUY2,width=%d,height=%d,framerate=%d/1" % (WIDTH, HEIGHT, FPS)
+    props = "mode=control interval=0 roi-height=%d settle-frames=%d" % (HEIGHT - STAMP_ROWS,
+                                                                       SETTLE_FRAMES)
+    t0 = time.monotonic()
+    msgs, events, warnings, errors, eos = vc.run_pipeline(dev, props, FRAMES, caps=caps,
+                                                          on_buffer=on_buffer)
+    secs = time.monotonic() - t0
+    vc.check(eos and not errors, "pipeline ran to EOS without errors")
+    vc.check(not warnings, "no warnings")
+    vc.check(len(msgs) >= FRAMES * 0.9, "frame messages for %d of %d frames" % (len(msgs), FRAMES))
+    after = vc.ctl_get(dev, ["auto_exposure", "exposure_time_absolute", "gain"])
+    print("read back after EOS: %s" % after)
+    vc.check(after.get("auto_exposure") == 1, "the element switched auto exposure to manual")
+    results = {"device": dev, "before": before, "after": after, "pipeline_s": secs,
+               "messages": msgs, "events": [[n, f] for n, f in events], "warnings": warnings,
+               "errors": errors, "stamps": {str(k): v for k, v in stamps.items()}}
+    with open(os.path.join(out_dir, "uvc-results.json"), "w") as f:
+        json.dump(results, f)
+    print("guest: %d frames in %.1f s (%.1f fps through the element)"
+          % (len(msgs), secs, len(msgs) / secs if secs > 0 else 0.0))
+    return 1 if vc.failures else 0
+
+
+# ---------------------------------------------------------------- host side
+
+failures = []
+
+
+def check(ok, what):
+    print(("ok: " if ok else "FAILED: ") + what)
+    if not ok:
+        failures.append(what)
+    return ok
+
+
+def median(values):
+    s = sorted(values)
+    n = len(s)
+    return s[n // 2] if n % 2 else 0.5 * (s[n // 2 - 1] + s[n // 2])
+
+
+def nae_sim(exe, *args):
+    base = [exe, "--width", str(WIDTH), "--height", str(HEIGHT - STAMP_ROWS), "--seed",
+            str(SCENE_SEED), "--brightness", str(BRIGHTNESS), "--exposure-min", "100",
+            "--exposure-max", str(333 * EXPOSURE_UNIT_US), "--gain-min", "0", "--gain-max",
+            str(GAIN_MAX_CODE * GAIN_DB_PER_CODE)]
+    out = subprocess.run(base + list(args), capture_output=True, text=True, check=True).stdout
+    return [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+
+
+def verify_controls(log):
+    controls = [e for e in log if e.get("event") == "control" and "control" in e]
+    sets = [e for e in controls if e["request"] == "SET_CUR"]
+    by = {}
+    for e in sets:
+        by.setdefault((e["control"], e["status"]), []).append(e)
+    print("camera log: %d control requests, SET_CUR: %s" % (
+        len(controls), ", ".join("%s %s x%d" % (c, s, len(v)) for (c, s), v in sorted(by.items()))))
+    check(any(e["control"] == "ae_mode" and e["value"] == 1 and e["status"] == "ok" for e in sets),
+          "the camera got SET_CUR auto-exposure mode = manual")
+    stalls = [e for e in sets if e["status"] == "stall"]
+    for e in stalls:
+        print("  stalled: SET_CUR %s = %d (error %d) before frame %d"
+              % (e["control"], e["value"], e.get("error", -1), e["next_frame"]))
+    check(len(by.get(("exposure_time_absolute", "ok"), [])) >= 2,
+          "the camera got >= 2 exposure times")
+    check(len(by.get(("gain", "ok"), [])) >= 1, "the camera got gain commands")
+
+
+def verify_attribution(msgs, stamps, frames_log):
+    """What the element says was in effect for a frame against what the camera used."""
+    logged = {e["frame"]: e for e in frames_log}
+    decoded = [s for s in stamps.values() if s is not None]
+    check(len(decoded) == len(stamps) and len(decoded) > 0,
+          "every frame's stamp decodes (%d of %d)" % (len(decoded), len(stamps)))
+    check(all(s["frame"] in logged and logged[s["frame"]]["exposure_100us"] == s["exposure_100us"]
+              and logged[s["frame"]]["gain_code"] == s["gain_code"] for s in decoded),
+          "every stamp matches the camera's frame log")
+    rows = []
+    for m in msgs:
+        truth = stamps.get(str(m["timestamp"]))
+        if truth is None or not m["controls-known"]:
+            continue
+        believed = (round(m["exposure-time"] / EXPOSURE_UNIT_US), round(m["gain"] / GAIN_DB_PER_CODE))
+        rows.append((m, truth, believed == (truth["exposure_100us"], truth["gain_code"])))
+    settled = [r for r in rows if not r[0]["settling"]]
+    scored = [r for i, r in enumerate(settled)
+              if r[0]["command-id"] > 0 and (i == 0 or settled[i - 1][0]["command-id"] != r[0]["command-id"])]
+    wrong = [r for r in settled if not r[2]]
+    print("attribution: %d frames with known controls, %d not settling, %d of them wrong; "
+          "%d first frames of a command (the scored ones)" % (len(rows), len(settled), len(wrong),
+                                                               len(scored)))
+    for m, truth, _ in wrong[:12]:
+        print("  frame %d (camera frame %d): element %.0f us %.1f dB (command %d), camera %d x100 us "
+              "gain %d" % (m["frame"], truth["frame"], m["exposure-time"], m["gain"],
+                           m["command-id"], truth["exposure_100us"], truth["gain_code"]))
+    check(len(scored) >= 3, "at least 3 commands scored (%d)" % len(scored))
+    check(all(ok for _, _, ok in scored),
+          "every scored frame shows the exposure and gain the element believed (%d of %d)"
+          % (sum(ok for _, _, ok in scored), len(scored)))
+    check(not wrong, "every settled frame is attributed right (%d wrong of %d)"
+          % (len(wrong), len(settled)))
+    gaps = [b["frame"] - a["frame"] for a, b in zip(decoded, decoded[1:])]
+    if gaps:
+        print("camera frames skipped between delivered ones: %d (largest gap %d)"
+              % (sum(g - 1 for g in gaps if g > 1), max(gaps)))
+
+
+def verify_convergence(events, exe):
+    converged = [f for n, f in events if n == "noiseawareae-converged"]
+    if not check(converged, "the search converged"):
+        return
+    held = converged[-1]
+    t0 = time.monotonic()
+    sweep = nae_sim(exe, "--sweep", "--quiet", *SWEEP)
+    points = nae_sim(exe, "--sweep", *SWEEP)
+    grid = [p for p in points if "score" in p and "sweep" not in p and p["valid"]]
+    at = nae_sim(exe, "--score-at", "%g:%g" % (held["exposure-time"], held["gain"]),
+                 "--sweep-seeds", "3")[0]
+    best, med = sweep[-1]["best_score"], median([p["score"] for p in grid])
+    bound = best - TOLERANCE * (best - med)
+    print("sweep (%s, %.1f s): best %.4f at %.0f us %.1f dB, median %.4f over %d valid points"
+          % (" ".join(SWEEP), time.monotonic() - t0, best, sweep[-1]["best_exposure_us"],
+             sweep[-1]["best_gain_db"], med, len(grid)))
+    check(at["score"] >= bound,
+          "converged %.0f us %.1f dB scores %.4f >= best - %.0f%% of (best - median) = %.4f"
+          % (held["exposure-time"], held["gain"], at["score"], 100 * TOLERANCE, bound))
+
+
+def verify(camera_log, results_path, exe):
+    log = [json.loads(line) for line in open(camera_log) if line.strip()]
+    res = json.load(open(results_path))
+    verify_controls(log)
+    verify_attribution(res["messages"], res["stamps"], [e for e in log if e.get("event") == "frame"])
+    verify_convergence(res["events"], exe)
+    print("guest pipeline: %d frames in %.1f s" % (len(res["messages"]), res["pipeline_s"]))
+    return 1 if failures else 0
+
+
+def main():
+    if len(sys.argv) == 2 and sys.argv[1] == "camera-args":
+        print(" ".join(camera_args()))
+        return 0
+    if len(sys.argv) == 3 and sys.argv[1] == "guest":
+        return guest(sys.argv[2])
+    if len(sys.argv) == 5 and sys.argv[1] == "verify":
+        return verify(*sys.argv[2:])
+    print(__doc__)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
