@@ -20,7 +20,7 @@ sock=$work/uvc-cam.sock
 camlog=$work/uvc-cam.jsonl
 start=$SECONDS
 
-read -r -a cam_args < <(python3 "$here/uvc_check.py" camera-args)
+read -r -a cam_args < <(/usr/bin/python3 "$here/uvc_check.py" camera-args)
 echo "camera: nae-uvc-cam ${cam_args[*]}"
 "$cam" --socket "$sock" --log "$camlog" --accept-timeout 200 "${cam_args[@]}" 2>"$work/uvc-cam.stderr" &
 cam_pid=$!
@@ -46,7 +46,7 @@ sed 's/^/camera: /' "$work/uvc-cam.stderr"
 results=$work/uvc-run/uvc-results.json
 verdict=1
 if [[ -f $results ]]; then
-  python3 "$here/uvc_check.py" verify "$camlog" "$results" "$sim" && verdict=0
+  /usr/bin/python3 "$here/uvc_check.py" verify "$camlog" "$results" "$build" && verdict=0
 else
   echo "FAIL: the guest wrote no $results"
 fi

@@ -5,10 +5,11 @@ Usage:
   uvc_check.py camera-args             the nae-uvc-cam options of the test (run-uvc.sh)
   uvc_check.py guest OUT_DIR           in the guest: v4l2src ! noiseawareae ! fakesink on
                                        the emulated camera; writes OUT_DIR/uvc-results.json
-  uvc_check.py verify CAMERA_LOG RESULTS NAE_SIM
+  uvc_check.py verify CAMERA_LOG RESULTS BUILD_DIR
                                        on the host, after the guest: what the element
                                        believed against the camera's ground truth, and the
-                                       converged setting against the scene's sweep
+                                       converged setting against the scene's sweep (nae-sim)
+                                       and camsimsrc's on the same scene
 
 The camera stamps each frame's sensor frame number, exposure (100 us codes) and
 gain code into its last 8 rows (src/uvc/uvc_stamp.hpp); the guest reads them in a
@@ -114,6 +115,13 @@ def guest(out_dir):
                  "v4l2-ctl lists %s" % name)
     before = vc.ctl_get(dev, ["auto_exposure", "exposure_time_absolute", "gain"])
     vc.check(before.get("auto_exposure") == 3, "the camera starts in aperture priority (%s)" % before)
+    # Exposure time is inactive in aperture priority: the camera stalls SET_CUR with
+    # error code 2 (wrong state), which uvcvideo reports as EACCES.
+    refused = subprocess.run(["v4l2-ctl", "-d", dev, "--set-ctrl=exposure_time_absolute=50"],
+                             capture_output=True, text=True)
+    vc.check(refused.returncode != 0 and "Permission denied" in refused.stderr,
+             "setting the exposure in aperture priority fails with EACCES (%s)"
+             % refused.stderr.strip().replace("\n", "; "))
 
     vc.Gst.init(None)
     stamps = {}
@@ -187,6 +195,13 @@ def verify_controls(log):
     for e in stalls:
         print("  stalled: SET_CUR %s = %d (error %d) before frame %d"
               % (e["control"], e["value"], e.get("error", -1), e["next_frame"]))
+    # uvcvideo (6.1) refuses an exposure while auto_exposure is not manual itself
+    # (EACCES, the guest's probe) without asking the camera, and the element switches
+    # to manual before it sets one: the camera never has to stall.
+    check(not stalls, "no SET_CUR stalled (%d)" % len(stalls))
+    first_manual = next((i for i, e in enumerate(sets) if e["control"] == "ae_mode"), len(sets))
+    check(not any(e["control"] == "exposure_time_absolute" for e in sets[:first_manual]),
+          "no exposure reached the camera before manual mode (the guest's probe did not)")
     check(len(by.get(("exposure_time_absolute", "ok"), [])) >= 2,
           "the camera got >= 2 exposure times")
     check(len(by.get(("gain", "ok"), [])) >= 1, "the camera got gain commands")
@@ -231,33 +246,82 @@ def verify_attribution(msgs, stamps, frames_log):
               % (sum(g - 1 for g in gaps if g > 1), max(gaps)))
 
 
-def verify_convergence(events, exe):
+def camsimsrc_converged(build):
+    """The same scene and camera delay on camsimsrc (host, exact per-frame reports):
+    the element's converged point there, or None."""
+    plugins = os.path.join(os.path.abspath(build), "tests", "vm", "host-plugins")
+    os.makedirs(plugins, exist_ok=True)
+    for lib in ["/usr/lib/x86_64-linux-gnu/gstreamer-1.0/libgstcoreelements.so",
+                os.path.join(build, "gst", "libgstnoiseawareae.so"),
+                os.path.join(build, "gst", "libgstcamsim.so")]:
+        link = os.path.join(plugins, os.path.basename(lib))
+        if os.path.lexists(link):
+            os.remove(link)
+        os.symlink(os.path.abspath(lib), link)
+    os.environ.update({"GST_PLUGIN_SYSTEM_PATH_1_0": plugins, "GST_PLUGIN_PATH_1_0": "",
+                       "GST_REGISTRY_1_0": os.path.join(plugins, "registry.bin")})
+    import gi
+    gi.require_version("Gst", "1.0")
+    from gi.repository import Gst
+    Gst.init(None)
+    desc = ("camsimsrc seed=%d scene-brightness=%g control-delay=%d exposure-time=%g gain=0 "
+            "num-buffers=%d ! video/x-raw,format=GRAY8,width=%d,height=%d,framerate=%d/1 ! "
+            "noiseawareae name=nae mode=control ! fakesink"
+            % (SCENE_SEED, BRIGHTNESS, DELAY_FRAMES, EXPOSURE_DEFAULT_CODE * EXPOSURE_UNIT_US,
+               FRAMES, WIDTH, HEIGHT - STAMP_ROWS, FPS))
+    print("camsimsrc: " + desc)
+    pipeline = Gst.parse_launch(desc)
+    bus = pipeline.get_bus()
+    pipeline.set_state(Gst.State.PLAYING)
+    held = None
+    while True:
+        m = bus.timed_pop(10 * Gst.SECOND)
+        if m is None or m.type in (Gst.MessageType.EOS, Gst.MessageType.ERROR):
+            break
+        st = m.get_structure()
+        if m.type == Gst.MessageType.ELEMENT and st.get_name() == "noiseawareae-converged":
+            held = {"exposure-time": st.get_value("exposure-time"), "gain": st.get_value("gain")}
+    pipeline.set_state(Gst.State.NULL)
+    return held
+
+
+def verify_convergence(events, build):
+    exe = os.path.join(build, "src", "tools", "nae-sim")
     converged = [f for n, f in events if n == "noiseawareae-converged"]
     if not check(converged, "the search converged"):
         return
     held = converged[-1]
     t0 = time.monotonic()
-    sweep = nae_sim(exe, "--sweep", "--quiet", *SWEEP)
     points = nae_sim(exe, "--sweep", *SWEEP)
+    summary = points[-1]
     grid = [p for p in points if "score" in p and "sweep" not in p and p["valid"]]
     at = nae_sim(exe, "--score-at", "%g:%g" % (held["exposure-time"], held["gain"]),
                  "--sweep-seeds", "3")[0]
-    best, med = sweep[-1]["best_score"], median([p["score"] for p in grid])
+    best, med = summary["best_score"], median([p["score"] for p in grid])
     bound = best - TOLERANCE * (best - med)
     print("sweep (%s, %.1f s): best %.4f at %.0f us %.1f dB, median %.4f over %d valid points"
-          % (" ".join(SWEEP), time.monotonic() - t0, best, sweep[-1]["best_exposure_us"],
-             sweep[-1]["best_gain_db"], med, len(grid)))
+          % (" ".join(SWEEP), time.monotonic() - t0, best, summary["best_exposure_us"],
+             summary["best_gain_db"], med, len(grid)))
     check(at["score"] >= bound,
           "converged %.0f us %.1f dB scores %.4f >= best - %.0f%% of (best - median) = %.4f"
           % (held["exposure-time"], held["gain"], at["score"], 100 * TOLERANCE, bound))
+    ref = camsimsrc_converged(build)
+    if check(ref is not None, "camsimsrc with the same scene converged"):
+        ref_at = nae_sim(exe, "--score-at", "%g:%g" % (ref["exposure-time"], ref["gain"]),
+                         "--sweep-seeds", "3")[0]
+        print("camsimsrc converged at %.0f us %.1f dB, score %.4f; uvcvideo %.4f (difference "
+              "%.1f%% of best - median)" % (ref["exposure-time"], ref["gain"], ref_at["score"],
+                                            at["score"],
+                                            100 * (ref_at["score"] - at["score"]) / (best - med)))
+        check(ref_at["score"] >= bound, "camsimsrc's converged setting meets the same bound")
 
 
-def verify(camera_log, results_path, exe):
+def verify(camera_log, results_path, build):
     log = [json.loads(line) for line in open(camera_log) if line.strip()]
     res = json.load(open(results_path))
     verify_controls(log)
     verify_attribution(res["messages"], res["stamps"], [e for e in log if e.get("event") == "frame"])
-    verify_convergence(res["events"], exe)
+    verify_convergence(res["events"], build)
     print("guest pipeline: %d frames in %.1f s" % (len(res["messages"]), res["pipeline_s"]))
     return 1 if failures else 0
 
