@@ -67,6 +67,7 @@ void usage(std::FILE* out) {
       "  --gain-max CODE         gain range 0..CODE (240)\n"
       "  --gain-db-per-code DB   simulated dB per gain code (0.1)\n"
       "  --exposure-default N    exposure time at power-on, 100 us units (100)\n"
+      "  --gain-default CODE     gain at power-on (0)\n"
       "  --accept-timeout S      give up when nobody connects within S seconds (120)\n",
       out);
 }
@@ -105,6 +106,7 @@ bool parse_args(int argc, char** argv, Options* o) {
     else if (a == "--gain-max") { if (!need_num(1, 65535)) return false; o->camera.controls.gain_max = static_cast<std::int32_t>(num); }
     else if (a == "--gain-db-per-code") { if (!need_num(1e-4, 10)) return false; o->camera.gain_db_per_code = num; }
     else if (a == "--exposure-default") { if (!need_num(1, 65535)) return false; o->camera.controls.exposure_def = static_cast<std::int32_t>(num); }
+    else if (a == "--gain-default") { if (!need_num(0, 65535)) return false; o->camera.controls.gain_def = static_cast<std::int32_t>(num); }
     else if (a == "--accept-timeout") { if (!need_num(1, 3600)) return false; o->accept_timeout_s = num; }
     else {
       std::fprintf(stderr, "nae-uvc-cam: unknown option %s\n", a.c_str());

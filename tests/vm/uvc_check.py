@@ -36,7 +36,11 @@ DELAY_FRAMES = int(os.environ.get("NAE_UVC_DELAY", "2"))
 EXPOSURE_UNIT_US = 100.0    # exposure_time_absolute
 GAIN_MAX_CODE = 240
 GAIN_DB_PER_CODE = 0.1      # what nae-uvc-cam simulates; the element's gain-db-per-unit default
-EXPOSURE_DEFAULT_CODE = 100
+# Power-on setting, far from good on this scene (25 ms x 12 dB: overexposed), so
+# the element has to drive both exposure and gain down; the verdict checks that
+# staying there would fail.
+EXPOSURE_DEFAULT_CODE = 250
+GAIN_DEFAULT_CODE = 120
 FRAMES = 150
 SETTLE_FRAMES = 3           # the element's default for v4l2src
 # The verdict: converged score >= best - TOLERANCE * (best - median) of the sweep.
@@ -48,7 +52,7 @@ def camera_args():
     return ["--seed", str(SCENE_SEED), "--brightness", str(BRIGHTNESS), "--width", str(WIDTH),
             "--height", str(HEIGHT), "--fps", str(FPS), "--delay", str(DELAY_FRAMES),
             "--gain-max", str(GAIN_MAX_CODE), "--gain-db-per-code", str(GAIN_DB_PER_CODE),
-            "--exposure-default", str(EXPOSURE_DEFAULT_CODE)]
+            "--exposure-default", str(EXPOSURE_DEFAULT_CODE), "--gain-default", str(GAIN_DEFAULT_CODE)]
 
 
 def decode_stamp(rows):
@@ -264,11 +268,11 @@ def camsimsrc_converged(build):
     gi.require_version("Gst", "1.0")
     from gi.repository import Gst
     Gst.init(None)
-    desc = ("camsimsrc seed=%d scene-brightness=%g control-delay=%d exposure-time=%g gain=0 "
+    desc = ("camsimsrc seed=%d scene-brightness=%g control-delay=%d exposure-time=%g gain=%g "
             "num-buffers=%d ! video/x-raw,format=GRAY8,width=%d,height=%d,framerate=%d/1 ! "
             "noiseawareae name=nae mode=control ! fakesink"
             % (SCENE_SEED, BRIGHTNESS, DELAY_FRAMES, EXPOSURE_DEFAULT_CODE * EXPOSURE_UNIT_US,
-               FRAMES, WIDTH, HEIGHT - STAMP_ROWS, FPS))
+               GAIN_DEFAULT_CODE * GAIN_DB_PER_CODE, FRAMES, WIDTH, HEIGHT - STAMP_ROWS, FPS))
     print("camsimsrc: " + desc)
     pipeline = Gst.parse_launch(desc)
     bus = pipeline.get_bus()
@@ -295,13 +299,18 @@ def verify_convergence(events, build):
     points = nae_sim(exe, "--sweep", *SWEEP)
     summary = points[-1]
     grid = [p for p in points if "score" in p and "sweep" not in p and p["valid"]]
-    at = nae_sim(exe, "--score-at", "%g:%g" % (held["exposure-time"], held["gain"]),
-                 "--sweep-seeds", "3")[0]
+    at, start = nae_sim(exe, "--score-at", "%g:%g" % (held["exposure-time"], held["gain"]),
+                        "--score-at", "%g:%g" % (EXPOSURE_DEFAULT_CODE * EXPOSURE_UNIT_US,
+                                                 GAIN_DEFAULT_CODE * GAIN_DB_PER_CODE),
+                        "--sweep-seeds", "3")
     best, med = summary["best_score"], median([p["score"] for p in grid])
     bound = best - TOLERANCE * (best - med)
     print("sweep (%s, %.1f s): best %.4f at %.0f us %.1f dB, median %.4f over %d valid points"
           % (" ".join(SWEEP), time.monotonic() - t0, best, summary["best_exposure_us"],
              summary["best_gain_db"], med, len(grid)))
+    check(start["score"] < bound, "the camera's power-on setting %.0f us %.1f dB scores %.4f, "
+          "below the bound (so the check can fail)" % (start["exposure_us"], start["gain_db"],
+                                                       start["score"]))
     check(at["score"] >= bound,
           "converged %.0f us %.1f dB scores %.4f >= best - %.0f%% of (best - median) = %.4f"
           % (held["exposure-time"], held["gain"], at["score"], 100 * TOLERANCE, bound))
