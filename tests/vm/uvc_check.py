@@ -23,6 +23,10 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import vivid_check as vc  # noqa: E402  the vivid test's pipeline runner, check() and median()
+from vivid_check import check, median  # noqa: E402
+
 # The emulated camera (nae-uvc-cam) and the same scene for nae-sim's sweep.
 SCENE_SEED = 1
 BRIGHTNESS = 8.0            # e-/us of a white pixel
@@ -104,26 +108,23 @@ def find_camera():
 
 
 def guest(out_dir):
-    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-    import vivid_check as vc  # the vivid test's pipeline runner and helpers
-
     dev, waited = find_camera()
-    if not vc.check(dev is not None, "uvcvideo bound nae-uvc-cam (%.1f s)" % waited):
+    if not check(dev is not None, "uvcvideo bound nae-uvc-cam (%.1f s)" % waited):
         return 1
     print("camera: %s" % dev)
     ctrls = subprocess.run(["v4l2-ctl", "-d", dev, "--list-ctrls-menus"], capture_output=True,
                            text=True).stdout
     print(ctrls)
     for name in ("auto_exposure", "exposure_time_absolute", "gain"):
-        vc.check(re.search(r"^\s*%s 0x" % name, ctrls, re.M) is not None,
+        check(re.search(r"^\s*%s 0x" % name, ctrls, re.M) is not None,
                  "v4l2-ctl lists %s" % name)
     before = vc.ctl_get(dev, ["auto_exposure", "exposure_time_absolute", "gain"])
-    vc.check(before.get("auto_exposure") == 3, "the camera starts in aperture priority (%s)" % before)
+    check(before.get("auto_exposure") == 3, "the camera starts in aperture priority (%s)" % before)
     # Exposure time is inactive in aperture priority: the camera stalls SET_CUR with
     # error code 2 (wrong state), which uvcvideo reports as EACCES.
     refused = subprocess.run(["v4l2-ctl", "-d", dev, "--set-ctrl=exposure_time_absolute=50"],
                              capture_output=True, text=True)
-    vc.check(refused.returncode != 0 and "Permission denied" in refused.stderr,
+    check(refused.returncode != 0 and "Permission denied" in refused.stderr,
              "setting the exposure in aperture priority fails with EACCES (%s)"
              % refused.stderr.strip().replace("\n", "; "))
 
@@ -142,12 +143,12 @@ def guest(out_dir):
     msgs, events, warnings, errors, eos = vc.run_pipeline(dev, props, FRAMES, caps=caps,
                                                           on_buffer=on_buffer)
     secs = time.monotonic() - t0
-    vc.check(eos and not errors, "pipeline ran to EOS without errors")
-    vc.check(not warnings, "no warnings")
-    vc.check(len(msgs) >= FRAMES * 0.9, "frame messages for %d of %d frames" % (len(msgs), FRAMES))
+    check(eos and not errors, "pipeline ran to EOS without errors")
+    check(not warnings, "no warnings")
+    check(len(msgs) >= FRAMES * 0.9, "frame messages for %d of %d frames" % (len(msgs), FRAMES))
     after = vc.ctl_get(dev, ["auto_exposure", "exposure_time_absolute", "gain"])
     print("read back after EOS: %s" % after)
-    vc.check(after.get("auto_exposure") == 1, "the element switched auto exposure to manual")
+    check(after.get("auto_exposure") == 1, "the element switched auto exposure to manual")
     results = {"device": dev, "before": before, "after": after, "pipeline_s": secs,
                "messages": msgs, "events": [[n, f] for n, f in events], "warnings": warnings,
                "errors": errors, "stamps": {str(k): v for k, v in stamps.items()}}
@@ -159,22 +160,6 @@ def guest(out_dir):
 
 
 # ---------------------------------------------------------------- host side
-
-failures = []
-
-
-def check(ok, what):
-    print(("ok: " if ok else "FAILED: ") + what)
-    if not ok:
-        failures.append(what)
-    return ok
-
-
-def median(values):
-    s = sorted(values)
-    n = len(s)
-    return s[n // 2] if n % 2 else 0.5 * (s[n // 2 - 1] + s[n // 2])
-
 
 def nae_sim(exe, *args):
     base = [exe, "--width", str(WIDTH), "--height", str(HEIGHT - STAMP_ROWS), "--seed",
@@ -264,9 +249,7 @@ def camsimsrc_converged(build):
         os.symlink(os.path.abspath(lib), link)
     os.environ.update({"GST_PLUGIN_SYSTEM_PATH_1_0": plugins, "GST_PLUGIN_PATH_1_0": "",
                        "GST_REGISTRY_1_0": os.path.join(plugins, "registry.bin")})
-    import gi
-    gi.require_version("Gst", "1.0")
-    from gi.repository import Gst
+    Gst = vc.Gst
     Gst.init(None)
     desc = ("camsimsrc seed=%d scene-brightness=%g control-delay=%d exposure-time=%g gain=%g "
             "num-buffers=%d ! video/x-raw,format=GRAY8,width=%d,height=%d,framerate=%d/1 ! "
@@ -332,7 +315,7 @@ def verify(camera_log, results_path, build):
     verify_attribution(res["messages"], res["stamps"], [e for e in log if e.get("event") == "frame"])
     verify_convergence(res["events"], build)
     print("guest pipeline: %d frames in %.1f s" % (len(res["messages"]), res["pipeline_s"]))
-    return 1 if failures else 0
+    return 1 if vc.failures else 0
 
 
 def main():
