@@ -6,6 +6,7 @@
 # truth stamped into the frames against what the element believed, and the
 # converged setting against nae-sim's sweep of the same scene.
 # Usage: run-uvc.sh BUILD_DIR    Exit: 0 pass, 1 fail, 77 skip (as run-vm.sh).
+# Environment: as run-vm.sh, plus NAE_UVC_UPSTREAM and NAE_UVC_DELAY (experiments, below).
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
@@ -20,6 +21,9 @@ sock=$work/uvc-cam.sock
 camlog=$work/uvc-cam.jsonl
 start=$SECONDS
 
+# Experiments: NAE_UVC_UPSTREAM (e.g. "queue") goes between v4l2src's caps and the
+# element in the guest; NAE_UVC_DELAY sets the camera's delay (uvc_check.py).
+printf '%s\n' "${NAE_UVC_UPSTREAM:-}" >"$work/uvc-upstream.txt"
 read -r -a cam_args < <(/usr/bin/python3 "$here/uvc_check.py" camera-args)
 echo "camera: nae-uvc-cam ${cam_args[*]}"
 "$cam" --socket "$sock" --log "$camlog" --accept-timeout 200 "${cam_args[@]}" 2>"$work/uvc-cam.stderr" &

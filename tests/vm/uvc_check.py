@@ -137,6 +137,13 @@ def guest(out_dir):
         stamps[buf.pts] = decode_stamp(rows)
 
     caps = "video/x-raw,format=YUY2,width=%d,height=%d,framerate=%d/1" % (WIDTH, HEIGHT, FPS)
+    # Experiments (NAE_UVC_UPSTREAM=queue tests/vm/run-uvc.sh build): elements between the
+    # caps and the element, passed by run-uvc.sh in a file, since the guest's environment
+    # is not the host's.
+    upstream_file = os.path.join(os.environ.get("NAE_BUILD_DIR", ""), "tests", "vm", "uvc-upstream.txt")
+    upstream = open(upstream_file).read().strip() if os.path.exists(upstream_file) else ""
+    if upstream:
+        caps += " ! " + upstream
     props = "mode=control interval=0 roi-height=%d settle-frames=%d" % (HEIGHT - STAMP_ROWS,
                                                                        SETTLE_FRAMES)
     t0 = time.monotonic()
