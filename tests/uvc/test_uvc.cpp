@@ -68,7 +68,9 @@ TEST(UvcDescriptors, ConfigurationLengthsAreConsistent) {
       {4, 0}, {0x24, 1}, {0x24, 4}, {0x24, 5}, {0x24, 13}, {5, 0}};
   for (std::size_t i = 0; i < e.size(); ++i) {
     EXPECT_EQ(e[i].type, types[i].first) << i;
-    if (types[i].second != 0) EXPECT_EQ(e[i].subtype, types[i].second) << i;
+    if (types[i].second != 0) {
+      EXPECT_EQ(e[i].subtype, types[i].second) << i;
+    }
   }
   // VC header: wTotalLength covers the header, CT, PU and OT.
   const std::size_t vc = e[3].offset;
@@ -371,7 +373,9 @@ TEST(UvcPayload, HeadersFidToggleAndEof) {
       ASSERT_TRUE(parse_payload_header(pay.data(), pay.size(), &h));
       EXPECT_EQ(h.length, 2);
       EXPECT_LE(pay.size(), 100u);
-      if (payloads == 0) EXPECT_NE(h.fid, last_fid) << "frame id toggles per frame";
+      if (payloads == 0) {
+        EXPECT_NE(h.fid, last_fid) << "frame id toggles per frame";
+      }
       last_fid = h.fid;
       EXPECT_FALSE(eof) << "nothing after EOF";
       eof = h.eof;
