@@ -39,14 +39,13 @@ FPS = 30
 DELAY_FRAMES = int(os.environ.get("NAE_UVC_DELAY", "2"))
 EXPOSURE_UNIT_US = 100.0    # exposure_time_absolute
 GAIN_MAX_CODE = 240
-GAIN_DB_PER_CODE = 0.1      # what nae-uvc-cam simulates; the element's gain-db-per-unit default
+GAIN_DB_PER_CODE = 0.1      # what nae-uvc-cam simulates, told to the element (gain-db-per-unit)
 # Power-on setting, far from good on this scene (25 ms x 12 dB: overexposed), so
 # the element has to drive both exposure and gain down; the verdict checks that
 # staying there would fail.
 EXPOSURE_DEFAULT_CODE = 250
 GAIN_DEFAULT_CODE = 120
 FRAMES = 150
-SETTLE_FRAMES = 3           # the element's default for v4l2src
 # The verdict: converged score >= best - TOLERANCE * (best - median) of the sweep.
 TOLERANCE = 0.10
 SWEEP = ["--sweep-exposures", "21", "--sweep-gains", "13", "--sweep-seeds", "2"]
@@ -144,8 +143,10 @@ def guest(out_dir):
     upstream = open(upstream_file).read().strip() if os.path.exists(upstream_file) else ""
     if upstream:
         caps += " ! " + upstream
-    props = "mode=control interval=0 roi-height=%d settle-frames=%d" % (HEIGHT - STAMP_ROWS,
-                                                                       SETTLE_FRAMES)
+    # The element's own settle-frames default (what a user gets); the camera's gain unit
+    # stated, as a user of a webcam with a documented gain step would.
+    props = "mode=control interval=0 roi-height=%d gain-db-per-unit=%g" % (HEIGHT - STAMP_ROWS,
+                                                                         GAIN_DB_PER_CODE)
     t0 = time.monotonic()
     msgs, events, warnings, errors, eos = vc.run_pipeline(dev, props, FRAMES, caps=caps,
                                                           on_buffer=on_buffer)
