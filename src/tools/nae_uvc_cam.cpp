@@ -326,7 +326,7 @@ void Session::on_control(void* priv, std::uint64_t id, usb_redir_control_packet_
   reply.status = r.stall ? usb_redir_stall : usb_redir_success;
   const bool in = (h->requesttype & 0x80) != 0;
   if (in && !r.stall) {
-    std::vector<std::uint8_t> d = r.data;
+    std::vector<std::uint8_t> d = r.data;  // the parser's API takes a non-const buffer
     reply.length = static_cast<std::uint16_t>(d.size());
     usbredirparser_send_control_packet(s->parser_, id, &reply, d.data(), static_cast<int>(d.size()));
   } else {

@@ -13,10 +13,10 @@ std::vector<std::uint8_t> le(std::int64_t v, unsigned size) {
   return out;
 }
 
-std::int64_t read_le(const std::vector<std::uint8_t>& b, unsigned at, unsigned size, bool is_signed) {
+// Unsigned little-endian field (exposure time, gain and the probe fields are unsigned in UVC).
+std::int64_t read_le(const std::vector<std::uint8_t>& b, unsigned at, unsigned size) {
   std::uint64_t v = 0;
   for (unsigned i = 0; i < size; ++i) v |= static_cast<std::uint64_t>(b[at + i]) << (8 * i);
-  if (is_signed && size < 8 && (v >> (8 * size - 1)) != 0) v |= ~0ull << (8 * size);
   return static_cast<std::int64_t>(v);
 }
 
@@ -131,14 +131,13 @@ ClassReply CameraControls::handle_ae_mode(const ClassRequest& r) {
 
 ClassReply CameraControls::handle_integer(const ClassRequest& r, const Range& range,
                                           std::uint8_t info) {
-  const bool is_signed = false;  // exposure time and gain are unsigned in UVC
   std::vector<std::uint8_t> data;
   switch (r.request) {
     case kSetCur: {
       if (r.length != range.size || r.data.size() != range.size)
         return fail(ErrorCode::kInvalidRequest);
       if ((info & kInfoDisabledByAuto) != 0) return fail(ErrorCode::kWrongState);
-      const std::int64_t v = read_le(r.data, 0, range.size, is_signed);
+      const std::int64_t v = read_le(r.data, 0, range.size);
       std::int64_t c = std::clamp<std::int64_t>(v, range.min, range.max);
       c = range.min + (c - range.min) / range.res * range.res;
       *range.cur = static_cast<std::int32_t>(c);
@@ -180,7 +179,7 @@ std::vector<std::uint8_t> ProbeCommit::encode() const {
 
 bool ProbeCommit::decode(const std::vector<std::uint8_t>& b, ProbeCommit* out) {
   if (b.size() < kSize) return false;
-  auto get = [&b](unsigned at, unsigned size) { return read_le(b, at, size, false); };
+  auto get = [&b](unsigned at, unsigned size) { return read_le(b, at, size); };
   out->hint = static_cast<std::uint16_t>(get(0, 2));
   out->format_index = static_cast<std::uint8_t>(get(2, 1));
   out->frame_index = static_cast<std::uint8_t>(get(3, 1));
