@@ -43,6 +43,12 @@ std::string fmt(const char* format, ...) {
   return out;
 }
 
+// The same setting (a resend), to rounding.
+bool same_values(const ExposureGain& a, const ExposureGain& b) {
+  return std::fabs(a.exposure_us - b.exposure_us) <= 1e-6 * std::fabs(b.exposure_us) + 1e-9 &&
+         std::fabs(a.gain_db - b.gain_db) <= 1e-9;
+}
+
 }  // namespace
 
 Engine::Engine(GstElement* owner) : owner_(owner) {
@@ -487,10 +493,16 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
              std::string("apply:") + actuator_->kind() + ":" + st.key);
       got.exposure_us = finite(got.exposure_us);
       got.gain_db = finite(got.gain_db);
+      // A resend of the values still in flight (the search timed out waiting for
+      // them) keeps their apply time and settle count: with a deep queue upstream,
+      // restarting the wait on every resend would never let the command settle.
+      const bool resend = have_pending_ && same_values(got, pending_.value);
       pending_ = AppliedControls{got, out.command->id};
       have_pending_ = true;
-      frames_since_command_ = 0;
-      pending_rt_ = live_running_time_now();
+      if (!resend) {
+        frames_since_command_ = 0;
+        pending_rt_ = live_running_time_now();
+      }
       controls_known_ = true;
     }
   }

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -447,4 +448,32 @@ TEST_F(Actuators, SilentGainClampIsLearnedFromTheFrames) {
   const CeilingRun honest = run_dark_scene(this, 48.0);
   EXPECT_TRUE(honest.ceiling_warnings.empty()) << honest.ceiling_warnings[0];
   ASSERT_GE(honest.converged_gain_db, 0.0) << "no convergence";
+}
+
+// A queue deeper than the search's command timeout (the uvcvideo VM test met this
+// with an element slower than the camera): the search resends a command whose
+// frames have not arrived yet, and a resend must not restart the wait for frames
+// captured after it, or no command ever settles.
+TEST_F(Actuators, ResendsDoNotStarveAttributionBehindADeepQueue) {
+  GstElementFactory* f = gst_element_factory_find("camsimsrc");
+  if (f == nullptr) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
+  gst_object_unref(f);
+  parse("camsimsrc is-live=true applied-meta=false control-delay=1 num-buffers=360 "
+        "exposure-time=1500 gain=0 ! video/x-raw,format=GRAY8,width=160,height=120,"
+        "framerate=60/1 ! queue min-threshold-buffers=40 max-size-buffers=0 max-size-bytes=0 "
+        "max-size-time=0 ! noiseawareae name=ae interval=0 ! fakesink sync=false");
+  Collected c;
+  ASSERT_TRUE(nae_test::run_to_eos(pipeline_, &c, 60.0));
+  EXPECT_FALSE(c.named("noiseawareae-converged").empty())
+      << "no convergence in 360 frames behind a 40-frame queue";
+  // Each probe waits out the queue (about 43 frames), so a handful of them settle.
+  std::set<guint64> settled_ids;
+  for (const GstStructure* s : c.named("noiseawareae")) {
+    gboolean settling = TRUE;
+    guint64 id = 0;
+    if (gst_structure_get_boolean(s, "settling", &settling) && !settling &&
+        gst_structure_get_uint64(s, "command-id", &id) && id > 0)
+      settled_ids.insert(id);
+  }
+  EXPECT_GE(settled_ids.size(), 5u) << "commands of the search that settled";
 }
