@@ -629,22 +629,26 @@ void Engine::refuse_buffer(const std::string& why) {
 }
 
 void Engine::watch_response(const AppliedControls& applied, const MetricResult& r) {
-  if (frame_had_meta_ || actuator_->applied_is_read_back()) return;
+  // Only where frames are attributed by capture time (a live upstream): counted
+  // attribution through a queue shows earlier settings' frames, which look flat.
+  if (frame_had_meta_ || actuator_->applied_is_read_back() || upstream_live_ != 1) return;
   const double gain_before = response_.gain_ceiling_db();
   const double exposure_before = response_.exposure_ceiling_us();
   if (!response_.add(ResponseSample{applied.value, r.mean, r.high_clip_fraction}))
     return;
   // One warning per new ceiling (each restart of the search may find a lower one).
   if (response_.gain_ceiling_db() < gain_before && actuator_->has_gain())
-    warn(fmt("the image did not change from %.1f to %.1f dB of gain: this camera applies no more "
-             "than about %.1f dB whatever its properties allow; the search box now ends there",
-             response_.last_flat_from(), response_.last_flat_to(), response_.gain_ceiling_db()),
+    warn(fmt("gain above about %.1f dB changed nothing in the image (last step %.1f to %.1f dB): "
+             "this camera applies no more than that whatever its properties allow; the search "
+             "box now ends there",
+             response_.gain_ceiling_db(), response_.last_flat_from(), response_.last_flat_to()),
          fmt("gain-ceiling:%.1f", response_.gain_ceiling_db()));
   if (response_.exposure_ceiling_us() < exposure_before && actuator_->has_exposure())
-    warn(fmt("the image did not change from %.0f to %.0f us of exposure: this camera applies no "
-             "more than about %.0f us whatever its properties allow; the search box now ends there",
-             response_.last_flat_from(), response_.last_flat_to(),
-             response_.exposure_ceiling_us()),
+    warn(fmt("exposure above about %.0f us changed nothing in the image (last step %.0f to %.0f "
+             "us): this camera applies no more than that whatever its properties allow; the "
+             "search box now ends there",
+             response_.exposure_ceiling_us(), response_.last_flat_from(),
+             response_.last_flat_to()),
          fmt("exposure-ceiling:%.0f", response_.exposure_ceiling_us()));
   apply_limits();
 }

@@ -410,7 +410,7 @@ struct CeilingRun {
 
 CeilingRun run_dark_scene(Actuators* t, double max_applied_gain_db) {
   const std::string desc =
-      "camsimsrc is-live=false applied-meta=false scene-brightness=0.004 read-noise=1 "
+      "camsimsrc is-live=true applied-meta=false scene-brightness=0.004 read-noise=1 "
       "num-buffers=240 max-applied-gain=" + std::to_string(max_applied_gain_db) +
       " ! video/x-raw,format=GRAY8,width=160,height=120,framerate=30/1 ! "
       "noiseawareae name=ae interval=0 ! fakesink sync=false";
@@ -427,7 +427,7 @@ CeilingRun run_dark_scene(Actuators* t, double max_applied_gain_db) {
   gst_element_set_state(pipeline, GST_STATE_NULL);
   gst_object_unref(pipeline);
   for (const std::string& w : c.warnings)
-    if (w.find("applies no more than") != std::string::npos) out.ceiling_warnings.push_back(w);
+    if (w.find("changed nothing in the image") != std::string::npos) out.ceiling_warnings.push_back(w);
   for (const GstStructure* s : c.named("noiseawareae-converged"))
     nae_test::has_double(s, "gain", &out.converged_gain_db);
   (void)t;
@@ -440,7 +440,7 @@ TEST_F(Actuators, SilentGainClampIsLearnedFromTheFrames) {
   gst_object_unref(f);
   const CeilingRun clamped = run_dark_scene(this, 12.0);
   ASSERT_FALSE(clamped.ceiling_warnings.empty()) << "the flat gain steps above 12 dB went unnoticed";
-  EXPECT_NE(clamped.ceiling_warnings[0].find("dB of gain"), std::string::npos)
+  EXPECT_NE(clamped.ceiling_warnings[0].find(": gain above"), std::string::npos)
       << clamped.ceiling_warnings[0];
   ASSERT_GE(clamped.converged_gain_db, 0.0) << "no convergence";
   EXPECT_LE(clamped.converged_gain_db, 12.5)
