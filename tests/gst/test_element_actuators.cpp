@@ -36,6 +36,11 @@ class Actuators : public ::testing::Test {
     g_clear_error(&err);
     return pipeline_;
   }
+  static bool have_camsimsrc() {
+    GstElementFactory* f = gst_element_factory_find("camsimsrc");
+    if (f != nullptr) gst_object_unref(f);
+    return f != nullptr;
+  }
   GstElement* by_name(const char* name) {
     return gst_bin_get_by_name(GST_BIN(pipeline_), name);
   }
@@ -227,9 +232,7 @@ TEST_F(Actuators, AnalyzeModeLeavesTheSourceUntouched) {
 }
 
 TEST_F(Actuators, AnalyzeModeOnCamsimsrcReportsItsAppliedValues) {
-  GstElementFactory* f = gst_element_factory_find("camsimsrc");
-  if (f == nullptr) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
-  gst_object_unref(f);
+  if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
   parse("camsimsrc name=cam num-buffers=20 exposure-time=5000 gain=3 ! "
         "video/x-raw,format=GRAY8,width=64,height=48,framerate=30/1 ! noiseawareae name=ae "
         "mode=analyze interval=0 ! fakesink sync=false");
@@ -266,9 +269,7 @@ GstPadProbeReturn switch_controller_at_100(GstPad* pad, GstPadProbeInfo*, gpoint
 // and its command ids continue above the old ones (a frame of an old command
 // must never pass for a new one).
 TEST_F(Actuators, ControllerSwitchWhilePlayingKeepsCommandIdsIncreasing) {
-  GstElementFactory* f = gst_element_factory_find("camsimsrc");
-  if (f == nullptr) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
-  gst_object_unref(f);
+  if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
   parse("camsimsrc is-live=false num-buffers=260 ! "
         "video/x-raw,format=GRAY8,width=160,height=120,framerate=30/1 ! noiseawareae name=ae "
         "interval=0 ! fakesink");
@@ -387,9 +388,7 @@ std::string pipeline(bool live) {  // live=false: count-only attribution
 // With that check disabled (count-only attribution, as for non-live sources) this
 // test fails: stale queued frames are then scored as the new setting.
 TEST_F(Actuators, LiveTimestampsKeepQueuedFramesFromBeingAttributedToANewCommand) {
-  GstElementFactory* f = gst_element_factory_find("camsimsrc");
-  if (f == nullptr) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
-  gst_object_unref(f);
+  if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
   parse(queue_attribution::pipeline(true).c_str());
   const queue_attribution::Tally live = queue_attribution::run(pipeline_);
   RecordProperty("live_wrong", std::to_string(live.wrong) + "/" + std::to_string(live.frames));
@@ -435,9 +434,7 @@ CeilingRun run_dark_scene(Actuators* t, double max_applied_gain_db) {
 }
 
 TEST_F(Actuators, SilentGainClampIsLearnedFromTheFrames) {
-  GstElementFactory* f = gst_element_factory_find("camsimsrc");
-  if (f == nullptr) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
-  gst_object_unref(f);
+  if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
   const CeilingRun clamped = run_dark_scene(this, 12.0);
   ASSERT_FALSE(clamped.ceiling_warnings.empty()) << "the flat gain steps above 12 dB went unnoticed";
   EXPECT_NE(clamped.ceiling_warnings[0].find(": gain above"), std::string::npos)
@@ -455,9 +452,7 @@ TEST_F(Actuators, SilentGainClampIsLearnedFromTheFrames) {
 // frames have not arrived yet, and a resend must not restart the wait for frames
 // captured after it, or no command ever settles.
 TEST_F(Actuators, ResendsDoNotStarveAttributionBehindADeepQueue) {
-  GstElementFactory* f = gst_element_factory_find("camsimsrc");
-  if (f == nullptr) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
-  gst_object_unref(f);
+  if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
   parse("camsimsrc is-live=true applied-meta=false control-delay=1 num-buffers=360 "
         "exposure-time=1500 gain=0 ! video/x-raw,format=GRAY8,width=160,height=120,"
         "framerate=60/1 ! queue min-threshold-buffers=40 max-size-buffers=0 max-size-bytes=0 "
