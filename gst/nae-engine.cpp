@@ -105,11 +105,11 @@ void Engine::update(const Settings& settings, std::uint64_t generation) {
     rebuild_controller();
   } else {
     bad = s_.controller == ControllerKind::MeanBrightness ? s_.mean.validate()
-          : s_.controller == ControllerKind::Ladder       ? ladder_params(s_).validate()
+          : s_.controller == ControllerKind::Ladder       ? ladder_params(s_, exact_tags_).validate()
                                                           : s_.nm.validate();
     if (!bad.empty()) warn("controller parameters rejected, keeping the previous ones: " + bad);
     if (auto* nm = dynamic_cast<NelderMeadController*>(controller_.get())) nm->set_params(s_.nm);
-    if (auto* ls = dynamic_cast<LadderSearchController*>(controller_.get())) ls->set_params(ladder_params(s_));
+    if (auto* ls = dynamic_cast<LadderSearchController*>(controller_.get())) ls->set_params(ladder_params(s_, exact_tags_));
     if (auto* mb = dynamic_cast<MeanBrightnessController*>(controller_.get()))
       mb->set_params(s_.mean);
     if (!same_limits(old.limits, s_.limits)) apply_limits();
@@ -130,12 +130,15 @@ void Engine::update(const Settings& settings, std::uint64_t generation) {
   }
 }
 
-LadderSearchParams ladder_params(const Settings& s) {
+LadderSearchParams ladder_params(const Settings& s, bool exact_tags) {
   // The ladder shares the search properties whose meaning is the same for both searches.
   LadderSearchParams p;
   p.settle_frames = s.nm.settle_frames;
-  // The settle-frames attribution may tag frames of new values with the old id.
-  p.reuse_previous_frames = false;
+  // The settle-frames attribution may tag frames of new values with the old id, and it
+  // follows one command at a time: repeats from the previous probe and pipelined probes
+  // only when the source tags every frame with its command (the applied-controls meta).
+  p.reuse_previous_frames = exact_tags;
+  p.pipeline_probes = exact_tags;
   p.probe_frames = s.nm.average_frames;
   p.command_timeout_frames = s.nm.command_timeout_frames;
   p.usable_mean_min = s.nm.usable_mean_min;
@@ -155,7 +158,7 @@ void Engine::rebuild_controller() {
   const char* name = s_.controller == ControllerKind::MeanBrightness ? "mean-brightness"
                      : s_.controller == ControllerKind::Ladder       ? "ladder"
                                                                      : "nelder-mead";
-  controller_ = make_controller(name, s_.limits, s_.nm, s_.mean, ladder_params(s_));
+  controller_ = make_controller(name, s_.limits, s_.nm, s_.mean, ladder_params(s_, exact_tags_));
   apply_limits();
 }
 
@@ -270,6 +273,7 @@ void Engine::rebind_if_source_changed() {
   classified_ = prepared_ = degraded_ = false;
   have_pending_ = false;
   controls_known_ = false;
+  forget_exact_tags();
   in_effect_ = AppliedControls{};
   if (controller_) controller_->reset();
   resolve_actuator(true);
@@ -337,8 +341,16 @@ void Engine::stop() {
   classified_ = prepared_ = degraded_ = false;
   have_pending_ = false;
   controls_known_ = false;
+  forget_exact_tags();
   warned_.clear();
   if (controller_) controller_->reset();
+}
+
+void Engine::forget_exact_tags() {
+  // A new source may not tag its frames: one probe at a time until one does.
+  if (!exact_tags_) return;
+  exact_tags_ = false;
+  if (auto* ls = dynamic_cast<LadderSearchController*>(controller_.get())) ls->set_params(ladder_params(s_, false));
 }
 
 void Engine::flush() { last_post_time_ = GST_CLOCK_TIME_NONE; }
@@ -351,6 +363,10 @@ AppliedControls Engine::attribute(GstBuffer* buffer, bool* known, bool* settling
                                  meta->command_id};
     controls_known_ = true;
     if (have_pending_ && meta->command_id >= pending_.command_id) have_pending_ = false;
+    if (!exact_tags_) {  // from now on frames are tagged exactly: the ladder may pipeline
+      exact_tags_ = true;
+      if (auto* ls = dynamic_cast<LadderSearchController*>(controller_.get())) ls->set_params(ladder_params(s_, true));
+    }
   } else if (have_pending_ && ++frames_since_command_ > s_.settle_frames) {
     if (actuator_ && actuator_->readback_confirms()) {
       // Wait until the camera reports the commanded values (within the

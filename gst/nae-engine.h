@@ -55,7 +55,8 @@ struct Settings {
 // The ladder search's parameters: the Nelder-Mead properties with the same meaning
 // (discard-frames, average-frames, command-timeout-frames, usable-mean-*, scene-change-*,
 // reference-frames); the rest keep LadderSearchParams' defaults.
-LadderSearchParams ladder_params(const Settings& s);
+// exact_tags: the source tags every frame with the command behind it (applied-controls meta).
+LadderSearchParams ladder_params(const Settings& s, bool exact_tags = false);
 
 // The read-only properties.
 struct Status {
@@ -109,6 +110,7 @@ class Engine {
   const char* state_name() const;
   bool prepare_actuator();
   void rebuild_controller();
+  void forget_exact_tags();
   void apply_limits();
   void warn(const std::string& text) { warn(text, text); }
   // Once per `key` per run (and rate-limited overall): repeats of the same
@@ -154,6 +156,7 @@ class Engine {
   bool have_pending_ = false;
   unsigned frames_since_command_ = 0;
   bool controls_known_ = false;
+  bool exact_tags_ = false;  // a frame carried the applied-controls meta
   // Command ids sent to the source stay increasing across controller rebuilds.
   std::uint64_t id_offset_ = 0;
   std::uint64_t last_issued_id_ = 0;

@@ -16,11 +16,18 @@
 //     past_peak_mean_descending): at low exposure the masked noise estimate can grow faster
 //     than gradient and entropy, so the score first falls with exposure (issue 15's desk
 //     scene), and near saturation clipping hides noise; a fall there says nothing.  If the best rung is the first one, the ladder continues on its other side.
-//  2. Refinement: up to refine_probes bisections between the best point and its better
-//     neighbour on the axis (past the cap this is along gain at the longest exposure).
+//  2. Refinement: halved steps on both sides of the best point (rung_stops / 2, then / 4 around
+//     the new best; past the cap this is along gain at the longest exposure), nearer side to
+//     the camera first, so the brightness comes back from the ladder's far end monotonically.
 //  3. Ties: while the two best points differ by less than tie_sds standard errors of the
 //     difference, the one with fewer frames is measured again (at most max_remeasures).
 // Then the best point is held; see SceneWatch for the restart rule.
+//
+// Pipelining (pipeline_probes): with exact frame tagging the next probe is commanded as soon
+// as the previous one is in flight, and every frame is credited by its command id to the
+// probe it was taken with, so a 2-frame delay costs one frame per probe, not two.  Decisions
+// that need a probe's result (the ladder's end, a refinement level, a re-measure) wait for
+// it; until then the frames at the last probe are extra repeats of it.
 #pragma once
 
 #include <cstdint>
@@ -58,8 +65,12 @@ struct LadderSearchParams {
   // ladder.  One: every further rung is a brightness overshoot on screen, and with two
   // frames per rung (reuse_previous_frames) and the measured spread one is rarely noise.
   unsigned falling_rungs = 1;
-  unsigned refine_probes = 2;
-  double min_refine_stops = 0.2;  // bisection stops when the step gets smaller
+  // Rungs in a row past the best one (in the part of the range past_best() looks at) that
+  // do not beat it, by any margin, that end the ladder: every such rung moves the image
+  // further from the brightness the search will settle on.
+  unsigned beyond_rungs = 2;
+  unsigned refine_probes = 4;      // refinement probes per search (both sides, two levels)
+  double min_refine_stops = 0.2;  // refinement stops when its step gets smaller
   unsigned max_remeasures = 4;
   unsigned max_probes = 30;       // probes per search (re-measures included)
   // Prior of the score spread (sd of one frame at one setting, relative to
@@ -75,6 +86,10 @@ struct LadderSearchParams {
   // id, so the element turns this off.  Such frames never set ControllerOutput::used_frame
   // (which means: credited to the pending probe).
   bool reuse_previous_frames = true;
+  // Command the next probe while the previous one is in flight (at most one probe without a
+  // frame), crediting frames by command id.  Needs exact tagging, like reuse_previous_frames,
+  // and settle_frames 0 (otherwise one probe at a time).
+  bool pipeline_probes = true;
   unsigned command_timeout_frames = 30;  // resend a lost command after this many frames (0: never)
   SceneWatchParams watch;
 
@@ -111,23 +126,64 @@ class LadderSearchController : public ExposureController {
     bool valid = true;
     double score() const { return n ? score_sum / n : 0.0; }
     double mean() const { return n ? mean_sum / n : 0.0; }
+    void add(double score, double mean, bool ok);
+  };
+  // A command of this search (the start's applied values included): frames carrying its id
+  // are credited to the point at `stops` (rung: false for a start off the lowest-gain line,
+  // whose frames only predict brightness).  Complete once `frames` reaches `need`.
+  struct Probe {
+    std::uint64_t id = 0;
+    double stops = 0.0;
+    unsigned frames = 0;
+    unsigned need = 1;
+    unsigned settle = 0;
+    bool rung = true;
+    unsigned leg = 0;  // ladder leg it was sent in (a reversal starts the next)
+    bool complete() const { return frames >= need; }
   };
 
+  bool pipelined() const { return params_.pipeline_probes && params_.settle_frames == 0; }
   double frame_score(const FrameMeasurement& frame) const;
+  void step_converged(double score, double mean, bool ok, std::uint64_t id, ControllerOutput* out);
+  // Forgets probes before the one with this id that never got a frame.
+  void drop_superseded(std::uint64_t id);
+  void restart_from_hold(std::uint64_t held_id, bool ok, ControllerOutput* out);
+  // A probe got its frames: advance the search.
+  void on_complete(const Probe& probe, ControllerOutput* out);
+  void start_search(const Probe& start, ControllerOutput* out);
   // Sets direction_ and first_stops_ (the first rung) from the start's total and mean.
   void begin_search(double stops, double mean, int direction);
+  // Commands the next probe if the search may (pipelining) and knows what to measure.
+  void plan(ControllerOutput* out);
+  bool can_issue() const;
+  unsigned incomplete() const;
   void measure(double stops, ControllerOutput* out);
-  void on_measured(const Point& sample, ControllerOutput* out);
-  void next_rung(const Point& last, ControllerOutput* out);
+  void rung_measured(const Point& last, ControllerOutput* out);
+  void end_ladder(ControllerOutput* out);
+  void next_rung(ControllerOutput* out);
   bool ladder_done(const Point& last) const;
   // The last rung lies beyond the best one in the ladder's direction, in the part of the
   // range where a falling score means the peak was passed.
   bool past_best(const Point& last) const;
+  void next_refine_level();
   void refine(ControllerOutput* out);
   void remeasure_or_hold(ControllerOutput* out);
   void hold(ControllerOutput* out);
   Point* find(double stops);
+  Probe* find_probe(std::uint64_t id);
+  bool committed(double stops, double within) const;
+  // Mean brightness at `stops`: measured there, else predicted from the nearest measured
+  // point through the camera curve.
+  double mean_at(double stops) const;
   const Point* best_point() const;
+  const Point* nearest_measured(double stops) const;
+  double mean_basis(double stops) const;  // mean of the point mean_at() predicts from
+  // Score averaged with its neighbours within `radius` stops (triangular kernel, by frames).
+  double smoothed(const Point& p, double radius) const;
+  // Best smoothed point within window_ of center_ (other_than excluded).
+  const Point* best_in_window(double radius, const Point* other_than = nullptr) const;
+  double final_radius() const;  // smoothing radius of the hold's choice
+  double darken_stops(double mean) const;  // step down from a frame above the usable band
   void update_spread();
   double margin(const Point& a, const Point& b, double sds) const;
   ControllerOutput finish_step(ControllerOutput out) const;
@@ -142,29 +198,30 @@ class LadderSearchController : public ExposureController {
   SceneWatch watch_;
 
   std::vector<Point> points_;  // measured points of this search
+  std::vector<Probe> probes_sent_;  // this search's commands, oldest first
+  Point start_;                // frames of a start off the lowest-gain line
   int direction_ = 1;
   bool reversed_ = false;
+  unsigned leg_ = 0;
   double first_stops_ = 0.0;  // first rung of the ladder
-  unsigned falling_ = 0;      // consecutive rungs below the best and the previous rung
+  double last_rung_stops_ = 0.0;  // last rung commanded
+  unsigned falling_ = 0;
+  unsigned beyond_ = 0;       // consecutive rungs past the best that do not beat it      // consecutive rungs below the best and the previous rung
   bool have_prev_ = false;
   double prev_score_ = 0.0;   // score of the previous rung
+  double center_ = 0.0;  // best smoothed rung of the ladder: refinement and hold stay near it
+  double window_ = 1e9;
+  double refine_step_ = 1.0;  // step of the last refinement level
   unsigned refines_ = 0;
+  unsigned refine_level_ = 0;
+  std::vector<double> refine_queue_;  // refinement probes of the current level not yet sent
   unsigned remeasures_ = 0;
   unsigned probes_ = 0;
   double held_stops_ = 0.0;
   double held_score_ = 0.0;
-  double camera_stops_ = -1.0;  // where the camera is (commanded and landed)
 
   std::uint64_t next_id_ = 1;
-  std::uint64_t pending_id_ = 0;
-  std::uint64_t previous_id_ = 0;  // the command before the pending one, and its probe
-  double previous_stops_ = -1.0;
-  bool have_previous_ = false;
-  bool pending_any_ = true;  // no command in flight: take the applied values as they are
-  double pending_stops_ = 0.0;
-  unsigned pending_frames_ = 0;
-  unsigned settle_left_ = 0;
-  Point accum_;
+  unsigned pending_frames_ = 0;  // frames since the last command without one of its frames
 };
 
 }  // namespace nae

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include "control/exposure_split.hpp"
 #include "control/ladder_search_controller.hpp"
@@ -165,6 +167,67 @@ TEST(LadderSearch, ReconvergesWithin30FramesAfterA4xIlluminationStep) {
   ASSERT_GT(r.frames_to_converge, 0);
   EXPECT_LE(r.frames_to_converge, 30);
   EXPECT_NEAR(cam.u(c.best()), before - std::log(4.0) / std::log(330.0), 0.06);
+}
+
+// Pipelining: at a 2-frame delay the next rung is commanded while the previous one is in
+// flight, so the ladder sends about one probe per frame (one per two frames without it),
+// and the search still holds the dip fixture's optimum.
+TEST(LadderSearch, PipelinesOneProbePerFrameAtDelay2) {
+  for (const bool pipeline : {true, false}) {
+    FakeCamera cam = dip_camera({200.0, 0.0});
+    LadderSearchParams p;
+    p.pipeline_probes = pipeline;
+    LadderSearchController c(kLimits, p);
+    unsigned early_commands = 0, stale = 0;
+    long converged_at = -1;
+    std::uint64_t last_id = 0;
+    for (unsigned k = 0; k < 200 && converged_at < 0; ++k) {
+      const test::FakeFrame f = cam.next();
+      const ControllerOutput out = c.step(f.m, f.applied);
+      if (out.used_frame && f.applied.command_id != last_id) ++stale;
+      if (out.command) {
+        cam.command(*out.command);
+        last_id = out.command->id;
+        if (k < 8) ++early_commands;
+      }
+      if (out.converged) converged_at = static_cast<long>(k) + 1;
+    }
+    if (pipeline)
+      EXPECT_GE(early_commands, 6u);
+    else
+      EXPECT_LE(early_commands, 4u);
+    ASSERT_GT(converged_at, 0) << pipeline;
+    EXPECT_EQ(stale, 0u) << pipeline;
+    EXPECT_GT(dip_score(cam.u(c.best()), cam.v(c.best())), kDipBest - 0.02) << pipeline;
+  }
+}
+
+// Issue 15's flashing goal on the dip fixture from the issue's four starts: from frame 10
+// on, every frame's mean stays within [0.6x, 1.6x] of the converged mean (the last 10
+// frames), and the search converges within 30 frames (the bound of the tests above).
+TEST(LadderSearch, BrightnessSettlesWithinTheBandAfterFrame10) {
+  for (const ExposureGain start : {ExposureGain{200.0, 0.0}, ExposureGain{1000.0, 24.0}, ExposureGain{33000.0, 0.0},
+                                   ExposureGain{5000.0, 12.0}}) {
+    FakeCamera cam = dip_camera(start);
+    LadderSearchController c(kLimits);
+    std::vector<double> means;
+    long converged_at = -1;
+    for (unsigned k = 0; k < 60; ++k) {
+      const test::FakeFrame f = cam.next();
+      means.push_back(f.m.mean);
+      const ControllerOutput out = c.step(f.m, f.applied);
+      if (out.command) cam.command(*out.command);
+      if (out.converged && converged_at < 0) converged_at = static_cast<long>(k) + 1;
+    }
+    ASSERT_GT(converged_at, 0) << start.exposure_us;
+    EXPECT_LE(converged_at, 30) << start.exposure_us;
+    double ref = 0.0;
+    for (std::size_t i = means.size() - 10; i < means.size(); ++i) ref += means[i] / 10.0;
+    for (std::size_t i = 10; i < means.size(); ++i) {
+      EXPECT_GE(means[i], 0.6 * ref) << start.exposure_us << " us, frame " << i;
+      EXPECT_LE(means[i], 1.6 * ref) << start.exposure_us << " us, frame " << i;
+    }
+  }
 }
 
 TEST(LadderSearch, NeverUsesStaleFramesAndStaysInTheBox) {

@@ -118,12 +118,14 @@ std::map<std::string, Registry> registries() {
         {"past_peak_mean_climbing", num(d.past_peak_mean_climbing)},
         {"past_peak_mean_descending", num(d.past_peak_mean_descending)},
         {"drop_sds", num(d.drop_sds)}, {"tie_sds", num(d.tie_sds)},
-        {"falling_rungs", num(d.falling_rungs)}, {"refine_probes", num(d.refine_probes)},
+        {"falling_rungs", num(d.falling_rungs)}, {"beyond_rungs", num(d.beyond_rungs)},
+        {"refine_probes", num(d.refine_probes)},
         {"min_refine_stops", num(d.min_refine_stops)}, {"max_remeasures", num(d.max_remeasures)},
         {"max_probes", num(d.max_probes)}, {"spread_prior_sd", num(d.spread_prior_sd)},
         {"spread_prior_dof", num(d.spread_prior_dof)}, {"probe_frames", num(d.probe_frames)},
         {"settle_frames", num(d.settle_frames)},
         {"reuse_previous_frames", word(d.reuse_previous_frames ? "true" : "false")},
+        {"pipeline_probes", word(d.pipeline_probes ? "true" : "false")},
         {"command_timeout_frames", num(d.command_timeout_frames)}};
   }
   {
