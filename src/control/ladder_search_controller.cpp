@@ -476,9 +476,15 @@ void LadderSearchController::end_ladder(ControllerOutput* out) {
   }
   // The refinement and the hold stay near the best smoothed rung (a lucky frame on a flat
   // stretch must not pull them across it), so the brightness settles after the ladder.
+  // Exception: a raw best rung right above the smoothed one.  The score falls steeply past
+  // an optimum just below the clipping cliff (the noise estimate loses its mask), so the
+  // kernel favours the darker rung whose brighter neighbour is not yet clipped; centred
+  // there, the window would stop the refinement short of the peak.
   window_ = 1e9;
   center_ = 0.0;
   center_ = best_in_window(1.5 * params_.rung_stops)->stops;
+  const double raw_above = b.stops - center_;
+  if (raw_above > kSameStops && raw_above <= params_.rung_stops + kSameStops) center_ = b.stops;
   window_ = 0.75 * params_.rung_stops;
   phase_ = Phase::Refine;
   next_refine_level();

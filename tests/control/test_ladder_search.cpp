@@ -230,6 +230,37 @@ TEST(LadderSearch, BrightnessSettlesWithinTheBandAfterFrame10) {
   }
 }
 
+// An optimum right below the clipping cliff (issue 15's held-out coffee, grass, gravel and
+// sunrise; the development scenes astronaut.png and retina.jpg): the score rises slowly with
+// exposure up to b = 6.4 (8.4 ms / 0 dB, mean about 170) and then falls by 0.8 per stop (the
+// masked noise estimate falls back to its clipped-frame value).  A rung just below the cliff
+// has a darker neighbour close to it and a brighter one far below it: smoothing across the
+// cliff pulls the refinement a rung away from the peak.  Gain costs score as in dip_score.
+double cliff_b(double u, double v) { return u * std::log2(330.0) + v * 24.0 / (20.0 * std::log10(2.0)); }
+double cliff_score(double u, double v) {
+  constexpr double kPeak = 6.4;
+  const double b = cliff_b(u, v);
+  const double side = b <= kPeak ? 0.06 * (b - kPeak) : -0.8 * (b - kPeak);
+  return 0.6 + side - 2.0 * v;
+}
+
+TEST(LadderSearch, FindsAnOptimumRightBelowTheClippingCliff) {
+  for (const ExposureGain start : {ExposureGain{200.0, 0.0}, ExposureGain{1000.0, 24.0}, ExposureGain{33000.0, 0.0},
+                                   ExposureGain{5000.0, 12.0}}) {
+    FakeCamera cam(kLimits, start, 2);
+    cam.objective = cliff_score;
+    cam.noise = 0.01;
+    LadderSearchController c(kLimits);
+    const test::RunResult r = test::run(c, cam, 200, kLimits);
+    ASSERT_GT(r.frames_to_converge, 0) << start.exposure_us;
+    EXPECT_LE(r.frames_to_converge, 30) << start.exposure_us;
+    // 0.02 below the peak is a third of a stop on the slow side.
+    EXPECT_GT(cliff_score(cam.u(c.best()), cam.v(c.best())), 0.6 - 0.02)
+        << start.exposure_us << " us " << start.gain_db << " dB: held " << c.best().exposure_us << " us "
+        << c.best().gain_db << " dB";
+  }
+}
+
 TEST(LadderSearch, NeverUsesStaleFramesAndStaysInTheBox) {
   for (const unsigned delay : {1u, 2u, 4u}) {
     FakeCamera cam(kLimits, {150.0, 20.0}, delay);
