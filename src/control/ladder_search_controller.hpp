@@ -19,6 +19,8 @@
 //  2. Refinement: halved steps on both sides of the best point (rung_stops / 2, then / 4 around
 //     the new best; past the cap this is along gain at the longest exposure), nearer side to
 //     the camera first, so the brightness comes back from the ladder's far end monotonically.
+//     They stay within 0.75 rung of the best smoothed rung, or of the raw best rung when that
+//     lies one rung above it (an optimum right below the clipping cliff).
 //  3. Ties: while the two best points differ by less than tie_sds standard errors of the
 //     difference, the one with fewer frames is measured again (at most max_remeasures).
 // Then the best point is held; see SceneWatch for the restart rule.
