@@ -56,7 +56,8 @@ struct Settings {
 // The ladder search's parameters: the Nelder-Mead properties with the same meaning
 // (discard-frames, average-frames, command-timeout-frames, usable-mean-*, scene-change-*,
 // reference-frames); the rest keep LadderSearchParams' defaults.
-LadderSearchParams ladder_params(const Settings& s);
+// exact_tags: the source tags every frame with the command behind it (applied-controls meta).
+LadderSearchParams ladder_params(const Settings& s, bool exact_tags = false);
 
 // The read-only properties.
 struct Status {
@@ -110,6 +111,7 @@ class Engine {
   const char* state_name() const;
   bool prepare_actuator();
   void rebuild_controller();
+  void forget_exact_tags();
   void apply_limits();
   void warn(const std::string& text) { warn(text, text); }
   // Once per `key` per run (and rate-limited overall): repeats of the same
@@ -166,6 +168,7 @@ class Engine {
   int upstream_live_ = -1;  // latency query answer: 1 live, 0 not, -1 not asked yet
   bool controls_known_ = false;
   bool frame_had_meta_ = false;  // the last attributed buffer carried NaeAppliedControlsMeta
+  bool exact_tags_ = false;  // a frame carried the applied-controls meta
   // Sources that may clamp silently (no meta, no true read-back): ceilings learned
   // from commands that changed nothing in the image; they narrow the search box.
   ResponseWatch response_;
