@@ -3,8 +3,11 @@
 # Loads 9p and the modules named by nae_load= on the kernel command line
 # (comma-separated; module parameters after colons: vivid:n_devs=1:node_types=0x1),
 # mounts the host's root read-only, chroots into it and runs the script named
-# by nae_run=; its exit status goes to nae_out/exit-status (a writable share)
-# and the console.
+# by nae_run= (with nae_arg= as its argument, if given); its exit status goes to
+# nae_out/exit-status (a writable share) and the console.  The root is the share
+# "hostroot": the host's / or, for the Debian 13 test, a root of its own
+# (run-vm.sh NAE_VM_ROOT); nae_mounts= names more 9p shares (tag:path,...) and
+# nae_tmpfs= more tmpfs mount points (/run for udev in a read-only root).
 /bin/busybox --install -s /bin
 export PATH=/bin:/sbin
 mount -t proc proc /proc
@@ -23,6 +26,9 @@ for arg in $(cat /proc/cmdline); do
     nae_out=*) out=${arg#nae_out=} ;;
     nae_build=*) build=${arg#nae_build=} ;;
     nae_load=*) load=${arg#nae_load=} ;;
+    nae_arg=*) run_arg=${arg#nae_arg=} ;;
+    nae_mounts=*) mounts=${arg#nae_mounts=} ;;
+    nae_tmpfs=*) tmpfs=${arg#nae_tmpfs=} ;;
   esac
 done
 if [ -z "$run" ] || [ -z "$out" ] || [ -z "$build" ]; then
@@ -30,10 +36,15 @@ if [ -z "$run" ] || [ -z "$out" ] || [ -z "$build" ]; then
   finish 90
 fi
 
+builtin() {  # builtin MODULE: true if MODULE is built into this kernel (virtio_pci in 6.12)
+  grep -qE "/($1|$(echo "$1" | tr _ -))\.ko\$" "/lib/modules/$(uname -r)/modules.builtin" 2>/dev/null
+}
 for m in virtio_pci 9pnet_virtio 9p; do
+  builtin $m && continue
   modprobe $m || { echo "init: modprobe $m failed"; finish 91; }
 done
 for spec in $(echo "$load" | tr ',' ' '); do
+  builtin "${spec%%:*}" && continue
   # shellcheck disable=SC2046  # the parameters are meant to split
   modprobe $(echo "$spec" | tr ':' ' ') || { echo "init: modprobe $spec failed"; finish 92; }
 done
@@ -53,12 +64,19 @@ case $build/ in
   /tmp/*) ;;
   *) mount -t tmpfs -o size=256m tmpfs /host/tmp ;;
 esac
+for dir in $(echo "$tmpfs" | tr ',' ' '); do
+  mount -t tmpfs -o size=64m tmpfs "/host$dir" || { echo "init: cannot mount a tmpfs on $dir"; finish 95; }
+done
 mount -t 9p -o $ninep naeout "/host$out" || { echo "init: cannot mount the result share"; finish 94; }
+for spec in $(echo "$mounts" | tr ',' ' '); do
+  mount -t 9p -o $ninep,ro "${spec%%:*}" "/host${spec#*:}" ||
+    { echo "init: cannot mount the share $spec"; finish 96; }
+done
 
 echo "init: guest ready after $(cut -d' ' -f1 /proc/uptime) s"
 chroot /host /usr/bin/env -i PATH=/usr/local/bin:/usr/bin:/bin:/usr/sbin:/sbin \
   HOME="$out/home" TMPDIR="$out/tmp" NAE_BUILD_DIR="$build" NAE_VM_OUT="$out" \
-  /bin/sh -c "mkdir -p \"\$HOME\" \"\$TMPDIR\" && exec /bin/sh \"$run\"" </dev/console >/dev/console 2>&1
+  /bin/sh -c "mkdir -p \"\$HOME\" \"\$TMPDIR\" && exec /bin/sh \"$run\" $run_arg" </dev/console >/dev/console 2>&1
 rc=$?
 echo $rc >"/host$out/exit-status"
 umount "/host$out"

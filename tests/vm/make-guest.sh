@@ -69,24 +69,33 @@ trap 'rm -rf "$work"' EXIT
 log "unpacking $(basename "$deb")"
 dpkg-deb -x "$deb" "$work/pkg"
 moddir=lib/modules/$kver
-[[ -f $work/pkg/boot/vmlinuz-$kver && -d $work/pkg/$moddir ]] || die "$deb holds no kernel $kver"
-depmod -b "$work/pkg" "$kver"
+# Debian 13's packages (merged /usr) keep the modules in usr/lib/modules.
+base=$work/pkg
+[[ -d $base/usr/$moddir ]] && base=$work/pkg/usr
+[[ -f $work/pkg/boot/vmlinuz-$kver && -d $base/$moddir ]] || die "$deb holds no kernel $kver"
+depmod -b "$base" "$kver"
 
 # The wanted modules and everything they depend on, from modules.dep.
 wanted=(virtio_pci 9pnet_virtio 9p vivid ehci-pci uvcvideo)
 mapfile -t files < <(
   for m in "${wanted[@]}"; do
-    line=$(grep -E "(^|/)${m}\.ko(\.[a-z]+)?:" "$work/pkg/$moddir/modules.dep") ||
-      die "module $m missing from $kver"
+    # Built into the kernel (virtio_pci in Debian 13's): nothing to load.
+    grep -qE "(^|/)${m//-/[-_]}\.ko$" "$base/$moddir/modules.builtin" 2>/dev/null && continue
+    line=$(grep -E "(^|/)${m}\.ko(\.[a-z]+)?:" "$base/$moddir/modules.dep") ||
+      { echo "MISSING $m"; continue; }
     tr ' ' '\n' <<<"${line/:/}"
   done | sed '/^$/d' | sort -u)
+[[ ${files[*]} != *MISSING* ]] || die "modules missing from $kver: $(printf '%s\n' "${files[@]}" | sed -n 's/^MISSING //p' | tr '\n' ' ')"
 
 root=$work/root
 mkdir -p "$root"/{bin,dev,proc,sys,host,"$moddir"}
 for f in "${files[@]}"; do
-  install -D -m 0644 "$work/pkg/$moddir/$f" "$root/$moddir/$f"
+  install -D -m 0644 "$base/$moddir/$f" "$root/$moddir/$f"
+  # Debian 13's modules are xz-compressed; busybox's modprobe wants them plain.
+  [[ $f != *.xz ]] || xz -d "$root/$moddir/$f"
 done
-cp "$work/pkg/$moddir"/modules.{order,builtin} "$root/$moddir/" 2>/dev/null || true
+cp "$base/$moddir"/modules.{order,builtin} "$root/$moddir/" 2>/dev/null || true
+sed -i 's/\.ko\.xz$/.ko/' "$root/$moddir/modules.order" 2>/dev/null || true
 depmod -b "$root" "$kver"
 install -m 0755 "$(command -v busybox)" "$root/bin/busybox"
 install -m 0755 "$here/guest-init.sh" "$root/init"

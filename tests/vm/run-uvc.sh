@@ -24,21 +24,12 @@ start=$SECONDS
 # Experiments: NAE_UVC_UPSTREAM (e.g. "queue") goes between v4l2src's caps and the
 # element in the guest; NAE_UVC_DELAY sets the camera's delay (uvc_check.py).
 printf '%s\n' "${NAE_UVC_UPSTREAM:-}" >"$work/uvc-upstream.txt"
-read -r -a cam_args < <(/usr/bin/python3 "$here/uvc_check.py" camera-args)
-echo "camera: nae-uvc-cam ${cam_args[*]}"
-"$cam" --socket "$sock" --log "$camlog" --accept-timeout 200 "${cam_args[@]}" 2>"$work/uvc-cam.stderr" &
-cam_pid=$!
-trap 'kill "$cam_pid" 2>/dev/null || true' EXIT
-for _ in $(seq 100); do
-  [[ -S $sock ]] && break
-  kill -0 "$cam_pid" 2>/dev/null || break
-  sleep 0.1
-done
-[[ -S $sock ]] || { cat "$work/uvc-cam.stderr"; echo "FAIL: nae-uvc-cam did not listen on $sock"; exit 1; }
+. "$here/uvc-camera.sh"
+start_camera "$cam" "$sock" "$camlog" "$work/uvc-cam.stderr" || exit 1
+read -r -a usb < <(usb_redir_args "$sock")
 
 set +e
-bash "$here/run-vm.sh" "$build" uvc "$here/guest-uvc.sh" ehci_pci,uvcvideo \
-  -device usb-ehci,id=ehci -chardev "socket,id=ur,path=$sock" -device usb-redir,chardev=ur,bus=ehci.0
+bash "$here/run-vm.sh" "$build" uvc "$here/guest-uvc.sh" ehci_pci,uvcvideo "${usb[@]}"
 vm_rc=$?
 set -e
 wait "$cam_pid"

@@ -9,7 +9,12 @@
 # Exit: 0 pass, 1 fail, 77 skip (only when QEMU or the guest tools are missing).
 # Environment: NAE_VM_CACHE (download cache), NAE_VM_TIMEOUT (s, default 240),
 #              NAE_VM_KERNEL_PKG (kernel package name override),
-#              NAE_VM_GUEST_SCRIPT (script run in the guest instead of GUEST_SCRIPT).
+#              NAE_VM_GUEST_SCRIPT (script run in the guest instead of GUEST_SCRIPT),
+#              NAE_VM_GUEST_ARG (one argument for the guest script, no spaces),
+#              NAE_VM_ROOT (a root file system of its own, e.g. Debian 13's from
+#                make-trixie-root.sh, instead of the host's: shared read-only; the
+#                build tree, tests/vm and the results are then shared into it at
+#                /nae/build, /nae/tests and /nae/out, and /run is a tmpfs).
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")" && pwd)
@@ -36,6 +41,19 @@ case "$build$here$guest_script$modules" in
   *[[:space:]]*) echo "FAIL: paths with spaces cannot go on the kernel command line"; exit 1 ;;
 esac
 
+guest_root=${NAE_VM_ROOT:-/}
+if [[ $guest_root == / ]]; then
+  run=${NAE_VM_GUEST_SCRIPT:-$guest_script} g_out=$out g_build=$build
+  extra_shares=() g_mounts=
+else
+  [[ $guest_script == "$here"/* ]] || { echo "FAIL: with NAE_VM_ROOT the guest script must be in $here"; exit 1; }
+  run=/nae/tests/${guest_script#"$here"/} g_out=/nae/out g_build=/nae/build
+  extra_shares=(-virtfs "local,path=$build,mount_tag=naebuild,security_model=none,readonly=on"
+                -virtfs "local,path=$here,mount_tag=naetests,security_model=none,readonly=on")
+  g_mounts="nae_mounts=naebuild:/nae/build,naetests:/nae/tests nae_tmpfs=/run"
+fi
+g_arg=${NAE_VM_GUEST_ARG:+nae_arg=$NAE_VM_GUEST_ARG}
+
 start=$(date +%s.%N)
 read -r kernel initrd < <(bash "$here/make-guest.sh" "$cache") || true
 [[ -n ${initrd:-} ]] || { echo "FAIL: could not prepare the guest (see make-guest messages above)"; exit 1; }
@@ -50,9 +68,10 @@ timeout --kill-after=10 "$timeout_s" qemu-system-x86_64 \
   -accel tcg -m 1024 -smp 2 -nodefaults -no-reboot \
   -display none -monitor none -serial "file:$console" \
   -kernel "$kernel" -initrd "$initrd" \
-  -append "console=ttyS0 quiet loglevel=3 panic=-1 nae_run=${NAE_VM_GUEST_SCRIPT:-$guest_script} nae_out=$out nae_build=$build nae_load=$modules" \
-  -virtfs local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap \
+  -append "console=ttyS0 quiet loglevel=3 panic=-1 nae_run=$run nae_out=$g_out nae_build=$g_build nae_load=$modules $g_mounts $g_arg" \
+  -virtfs "local,path=$guest_root,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap" \
   -virtfs "local,path=$out,mount_tag=naeout,security_model=none" \
+  "${extra_shares[@]}" \
   "$@" </dev/null
 qrc=$?
 set -e

@@ -56,12 +56,14 @@ def element_fields(structure):
             for i in range(structure.n_fields())}
 
 
-def run_pipeline(dev, props, frames, on_frame=None, caps=CAPS, on_buffer=None):
+def run_pipeline(dev, props, frames, on_frame=None, caps=CAPS, on_buffer=None, source=None):
     """Runs v4l2src ! noiseawareae ! fakesink to EOS.  Returns (frame
     messages, event messages, warnings, errors, reached EOS).  on_buffer(buffer)
-    is called from a probe on the element's source pad (streaming thread)."""
-    desc = ("v4l2src device=%s num-buffers=%d ! %s ! noiseawareae name=nae %s ! fakesink"
-            % (dev, frames, caps, props))
+    is called from a probe on the element's source pad (streaming thread).
+    source: another source description (then dev and frames are unused)."""
+    if source is None:
+        source = "v4l2src device=%s num-buffers=%d" % (dev, frames)
+    desc = "%s ! %s ! noiseawareae name=nae %s ! fakesink" % (source, caps, props)
     print("pipeline: " + desc)
     pipeline = Gst.parse_launch(desc)
     if on_buffer is not None:
