@@ -64,6 +64,11 @@ class Actuator {
   // Switches the source's own auto-exposure/auto-gain off and learns the
   // controls' ranges.  Called once before the first apply().
   virtual ActuatorStatus prepare() = 0;
+  // Called while the pipeline goes READY -> PAUSED, before the source starts
+  // (downstream elements change state first).  For settings a source takes
+  // only before it streams: libcamerasrc 0.7.1 on a UVC camera ignores
+  // exposure-time-mode set while PLAYING (tests/vm/run-libcamera.sh).
+  virtual void before_source_start() {}
 
   virtual bool has_exposure() const = 0;
   virtual bool has_gain() const = 0;

@@ -64,6 +64,16 @@ ActuatorStatus LibcameraActuator::prepare() {
   return {};
 }
 
+void LibcameraActuator::before_source_start() {
+  // The same modes prepare() sets (and reports on): set here they reach the
+  // camera with its start controls; libcamerasrc 0.7.1 drops a mode set later.
+  GObject* object = G_OBJECT(source_);
+  if (has_exposure() && writable_property(object, "exposure-time-mode") != nullptr)
+    set_off(object, "exposure-time-mode", {"manual"});
+  if (has_gain() && writable_property(object, "analogue-gain-mode") != nullptr)
+    set_off(object, "analogue-gain-mode", {"manual"});
+}
+
 ControlLimits LibcameraActuator::range() const {
   ControlLimits r;
   double lo, hi;

@@ -22,6 +22,7 @@ class LibcameraActuator : public Actuator {
   const char* kind() const override { return "libcamera"; }
   GstElement* element() const override { return source_; }
   ActuatorStatus prepare() override;
+  void before_source_start() override;
   bool has_exposure() const override { return exposure_ != nullptr; }
   bool has_gain() const override { return gain_ != nullptr; }
   ControlLimits range() const override;

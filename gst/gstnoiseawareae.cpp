@@ -416,6 +416,10 @@ GstStateChangeReturn change_state(GstElement* element, GstStateChange transition
     // is reported even if it then fails to start.
     sync_settings(self);
     self->engine->classify_source(GST_ELEMENT(self), GST_BASE_TRANSFORM(self)->sinkpad);
+  } else if (transition == GST_STATE_CHANGE_READY_TO_PAUSED) {
+    // Upstream is still READY: settings a source takes only before it starts.
+    sync_settings(self);
+    self->engine->before_source_start();
   }
   return GST_ELEMENT_CLASS(gst_noise_aware_ae_parent_class)->change_state(element, transition);
 }

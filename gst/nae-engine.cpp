@@ -339,6 +339,11 @@ void Engine::start() {
   if (s_.mode == Mode::Control && !classified_) resolve_actuator(false);
 }
 
+void Engine::before_source_start() {
+  if (s_.mode == Mode::Control && !classified_) resolve_actuator(false);
+  if (s_.mode == Mode::Control && actuator_) actuator_->before_source_start();
+}
+
 void Engine::stop() {
   upstream_live_ = -1;
   response_.reset();

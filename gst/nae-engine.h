@@ -86,6 +86,8 @@ class Engine {
   // NULL->READY: find and classify the source (no device access).
   void classify_source(GstElement* self, GstPad* sinkpad);
   void start();
+  // READY -> PAUSED, before upstream starts: the actuator's pre-start settings.
+  void before_source_start();
   void stop();
   void flush();
   // A new stream starts (STREAM_START): the upstream source may have been

@@ -137,6 +137,8 @@ TEST_F(Actuators, Libcamera04StyleSourceIsDrivenThroughItsProperties) {
   EXPECT_GT(settled, 0);
 }
 
+// The fake, like libcamerasrc 0.7.1 on a UVC camera, ignores a mode set after it
+// started: the element must set the modes before (READY -> PAUSED).
 TEST_F(Actuators, Libcamera05StyleSourceGetsManualModes) {
   parse("naetestlibcam05src name=cam num-buffers=60 ! noiseawareae name=ae ! fakesink");
   Collected c;

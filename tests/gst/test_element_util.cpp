@@ -79,8 +79,14 @@ void test_set_property(GObject* object, guint id, const GValue* value, GParamSpe
       ++s->writes;
       break;
     case PROP_AE_ENABLE: s->ae_enable = g_value_get_boolean(value); break;
-    case PROP_EXPOSURE_TIME_MODE: s->exposure_mode = g_value_get_enum(value); break;
-    case PROP_ANALOGUE_GAIN_MODE: s->gain_mode = g_value_get_enum(value); break;
+    // Like libcamerasrc 0.7.1 on a UVC camera: a mode set once the source has
+    // started never reaches the camera (tests/vm/run-libcamera.sh found it).
+    case PROP_EXPOSURE_TIME_MODE:
+      if (!GST_OBJECT_FLAG_IS_SET(s, GST_BASE_SRC_FLAG_STARTED)) s->exposure_mode = g_value_get_enum(value);
+      break;
+    case PROP_ANALOGUE_GAIN_MODE:
+      if (!GST_OBJECT_FLAG_IS_SET(s, GST_BASE_SRC_FLAG_STARTED)) s->gain_mode = g_value_get_enum(value);
+      break;
     case PROP_EXPOSURE: s->exposure_us = g_value_get_double(value); ++s->writes; break;
     case PROP_GAIN: s->gain_db = g_value_get_double(value); ++s->writes; break;
     case PROP_EXPOSURE_AUTO: s->exposure_auto = g_value_get_enum(value); break;
