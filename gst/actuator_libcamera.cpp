@@ -46,15 +46,26 @@ ActuatorStatus LibcameraActuator::prepare() {
         "this libcamerasrc has no exposure controls; libcamera >= 0.4 needed");
   // >= 0.5 has a mode per control.  0.4 has only ae-enable, and libcamerasrc
   // 0.4.0 stores boolean properties as 32-bit integers: once set, its next read
-  // aborts the process (fixed in 0.5.0).  So 0.4's AE is left as it is.
+  // aborts the process (fixed in 0.5.0).  So 0.4's AE is left as it is, and the
+  // exposure is not driven: with a UVC camera's AE on (its default) a request
+  // carrying ExposureTime fails (EACCES), libcamera drops the whole request, and
+  // libcamerasrc 0.4.0 then aborts (std::queue::front() on an empty queue; seen
+  // in tests/vm/run-libcamera.sh).  The gain alone applies.
   const bool has_modes = writable_property(object, "exposure-time-mode") != nullptr ||
                          writable_property(object, "analogue-gain-mode") != nullptr;
-  if (!has_modes)
+  if (!has_modes) {
+    const bool drove_exposure = has_exposure();
+    if (has_gain()) exposure_ = nullptr;
     return ActuatorStatus::failure(
-        "libcamerasrc without exposure-time-mode/analogue-gain-mode (libcamera < 0.5): its "
-        "auto-exposure is left as it is (setting ae-enable aborts libcamera 0.4); where the "
-        "camera's AE is on it may reject or override the commanded exposure and gain "
-        "(libcamera >= 0.5 switches it off)");
+        std::string("libcamerasrc without exposure-time-mode/analogue-gain-mode (libcamera < 0.5): "
+                    "its auto-exposure is left as it is (setting ae-enable aborts libcamera 0.4)") +
+        (drove_exposure && has_gain()
+             ? "; driving analogue-gain only: with the camera's AE on, a request with an "
+               "exposure-time fails and libcamerasrc 0.4 can abort (libcamera >= 0.5 switches "
+               "the AE off and drives both)"
+             : "; where the camera's AE is on it may reject or override the commanded values "
+               "(libcamera >= 0.5 switches it off)"));
+  }
   const bool exposure_manual = !has_exposure() || set_off(object, "exposure-time-mode", {"manual"});
   const bool gain_manual = !has_gain() || set_off(object, "analogue-gain-mode", {"manual"});
   if (!exposure_manual || !gain_manual)

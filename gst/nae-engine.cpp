@@ -205,12 +205,12 @@ void Engine::apply_limits() {
     if (actuator_->has_exposure())
       narrow(&l.exposure_min_us, &l.exposure_max_us, r.exposure_min_us, r.exposure_max_us,
              s_.limits_set.exposure_min, s_.limits_set.exposure_max, "exposure", "us");
-    else if (controls_known_)
+    else  // pinned even when unknown (libcamerasrc 0.4 reads back 0): never search an undriven axis
       l.exposure_min_us = l.exposure_max_us = std::max(1.0, in_effect_.value.exposure_us);
     if (actuator_->has_gain())
       narrow(&l.gain_min_db, &l.gain_max_db, r.gain_min_db, r.gain_max_db, s_.limits_set.gain_min,
              s_.limits_set.gain_max, "gain", "dB");
-    else if (controls_known_)
+    else
       l.gain_min_db = l.gain_max_db = in_effect_.value.gain_db;
   }
   l = sanitize_limits(response_.narrow(l), frame_interval_us_);

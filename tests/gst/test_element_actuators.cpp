@@ -99,8 +99,9 @@ TEST_F(Actuators, RealOldLibcamerasrcIsDetectedAndWarnedAbout) {
 }
 
 TEST_F(Actuators, Libcamera04StyleSourceIsDrivenThroughItsProperties) {
-  parse("naetestlibcam04src name=cam num-buffers=150 camera-name=fake ! noiseawareae name=ae "
-        "interval=0 ! fakesink");
+  // A dark start (1 ms, a tenth of the scene's level): only more gain can help.
+  parse("naetestlibcam04src name=cam num-buffers=150 camera-name=fake exposure-time=1000 ! "
+        "noiseawareae name=ae interval=0 ! fakesink");
   Collected c;
   ASSERT_TRUE(nae_test::run_to_eos(pipeline_, &c));
   EXPECT_EQ(string_prop("ae", "actuator"), "libcamera");
@@ -108,24 +109,29 @@ TEST_F(Actuators, Libcamera04StyleSourceIsDrivenThroughItsProperties) {
   GstElement* cam = by_name("cam");
   gboolean ae = TRUE;
   gint exposure = 0;
-  g_object_get(cam, "ae-enable", &ae, "exposure-time", &exposure, nullptr);
+  gfloat gain = 0.0f;
+  g_object_get(cam, "ae-enable", &ae, "exposure-time", &exposure, "analogue-gain", &gain, nullptr);
   gst_object_unref(cam);
   // libcamerasrc 0.4.0 aborts on the next read once ae-enable was set: never touched.
   EXPECT_TRUE(ae) << "ae-enable must not be set on libcamera < 0.5";
-  EXPECT_NE(exposure, 10000) << "exposure-time never moved";
+  // With a UVC camera's AE on, a request with an exposure fails and libcamerasrc
+  // 0.4.0 can abort (tests/vm/run-libcamera.sh): only the gain is driven.
+  EXPECT_EQ(exposure, 1000) << "exposure-time must not be set on libcamera < 0.5";
+  EXPECT_GT(gain, 1.05f) << "analogue-gain never moved";
   // One warning saying that the AE cannot be switched off, and the stream goes on.
   ASSERT_EQ(c.warnings.size(), 1u);
   EXPECT_NE(c.warnings[0].find("libcamera < 0.5"), std::string::npos) << c.warnings[0];
   EXPECT_NE(c.warnings[0].find("ae-enable"), std::string::npos) << c.warnings[0];
+  EXPECT_NE(c.warnings[0].find("driving analogue-gain only"), std::string::npos) << c.warnings[0];
   // The messages report the values set, in us and dB.
   auto m = c.named("noiseawareae");
   ASSERT_FALSE(m.empty());
   bool moved = false;
   int settling = 0, settled = 0;
   for (auto* s : m) {
-    double e = 0;
-    nae_test::has_double(s, "exposure-time", &e);
-    if (std::abs(e - 10000.0) > 1.0) moved = true;
+    double g = 0;
+    nae_test::has_double(s, "gain", &g);
+    if (g > 0.5) moved = true;
     EXPECT_TRUE(gst_structure_has_field(s, "controls-known"));
     gboolean flag = FALSE;
     ASSERT_TRUE(gst_structure_get_boolean(s, "settling", &flag));
