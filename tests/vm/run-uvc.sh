@@ -31,10 +31,8 @@ read -r -a usb < <(usb_redir_args "$sock")
 set +e
 bash "$here/run-vm.sh" "$build" uvc "$here/guest-uvc.sh" ehci_pci,uvcvideo "${usb[@]}"
 vm_rc=$?
+stop_camera
 set -e
-wait "$cam_pid"
-cam_rc=$?
-trap - EXIT
 sed 's/^/camera: /' "$work/uvc-cam.stderr"
 ((vm_rc != 77)) || exit 77
 ((cam_rc == 0)) || echo "FAIL: nae-uvc-cam exited with $cam_rc"

@@ -1,3 +1,4 @@
+# shellcheck shell=bash
 # Sourced by run-uvc.sh and run-libcamera.sh: starts nae-uvc-cam with the uvcvideo
 # test's camera options (uvc_check.py camera-args) on a unix socket.
 # start_camera CAM_EXE SOCKET LOG STDERR: sets cam_pid; fails (return 1) when the
