@@ -25,3 +25,17 @@ if is_variable('nae_gst_plugin')
     timeout: 300,
     is_parallel: false)
 endif
+
+# libcamerasrc 0.4.0 and 0.7.1 in a Debian 13 root (make-trixie-root.sh: debootstrap,
+# cached in the VM cache; the plugin is built inside it) on nae-uvc-cam: two guest
+# boots.  Needs root and debootstrap (scripts/deps vm); skips, naming them, without.
+if is_variable('nae_gst_plugin')
+  test('libcamera-uvc', find_program('bash'),
+    args: [files('run-libcamera.sh'), meson.project_build_root()],
+    env: {'NAE_BUILD_DIR': meson.project_build_root()},
+    depends: [nae_gst_plugin, nae_sim_exe] +
+             (is_variable('nae_uvc_cam_exe') ? [nae_uvc_cam_exe] : []),
+    suite: 'vm',
+    timeout: 1500,
+    is_parallel: false)
+endif

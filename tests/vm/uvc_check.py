@@ -169,10 +169,10 @@ def guest(out_dir):
 
 # ---------------------------------------------------------------- host side
 
-def nae_sim(exe, *args):
+def nae_sim(exe, *args, gain_min_db=0.0):
     base = [exe, "--width", str(WIDTH), "--height", str(HEIGHT - STAMP_ROWS), "--seed",
             str(SCENE_SEED), "--brightness", str(BRIGHTNESS), "--exposure-min", "100",
-            "--exposure-max", str(333 * EXPOSURE_UNIT_US), "--gain-min", "0", "--gain-max",
+            "--exposure-max", str(333 * EXPOSURE_UNIT_US), "--gain-min", "%g" % gain_min_db, "--gain-max",
             str(GAIN_MAX_CODE * GAIN_DB_PER_CODE)]
     out = subprocess.run(base + list(args), capture_output=True, text=True, check=True).stdout
     return [json.loads(line) for line in out.splitlines() if line.startswith("{")]
@@ -280,20 +280,23 @@ def camsimsrc_converged(build):
     return held
 
 
-def verify_convergence(events, build):
+def verify_convergence(events, build, applied=None, gain_min_db=0.0):
+    """applied: the setting the camera really held (us, dB) when the element's own
+    belief cannot be trusted (libcamera: no per-frame reports); else the event's.
+    gain_min_db: the lowest gain the element can reach (libcamera: the camera's default)."""
     exe = os.path.join(build, "src", "tools", "nae-sim")
     converged = [f for n, f in events if n == "noiseawareae-converged"]
     if not check(converged, "the search converged"):
         return
-    held = converged[-1]
+    held = applied or converged[-1]
     t0 = time.monotonic()
-    points = nae_sim(exe, "--sweep", *SWEEP)
+    points = nae_sim(exe, "--sweep", *SWEEP, gain_min_db=gain_min_db)
     summary = points[-1]
     grid = [p for p in points if "score" in p and "sweep" not in p and p["valid"]]
     at, start = nae_sim(exe, "--score-at", "%g:%g" % (held["exposure-time"], held["gain"]),
                         "--score-at", "%g:%g" % (EXPOSURE_DEFAULT_CODE * EXPOSURE_UNIT_US,
                                                  GAIN_DEFAULT_CODE * GAIN_DB_PER_CODE),
-                        "--sweep-seeds", "3")
+                        "--sweep-seeds", "3", gain_min_db=gain_min_db)
     best, med = summary["best_score"], median([p["score"] for p in grid])
     bound = best - TOLERANCE * (best - med)
     print("sweep (%s, %.1f s): best %.4f at %.0f us %.1f dB, median %.4f over %d valid points"
