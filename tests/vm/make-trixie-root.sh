@@ -41,10 +41,19 @@ in_root() {  # in_root COMMAND...: runs COMMAND in the chroot with /proc, /dev, 
   return $rc
 }
 
+# A run killed inside in_root leaves /proc, /sys and the host's /dev mounted in the
+# tree: unmount before deleting, and never delete across a mount (--one-file-system).
+remove_tree() {
+  findmnt -rn -o TARGET | awk -v p="$1/" 'index($0, p) == 1' | sort -r | xargs -r -n1 umount -l
+  rm -rf --one-file-system "$1"
+}
+
 make_root() {
-  local tmp=$root.tmp t0
-  rm -rf "$tmp"
-  find "$cache" -maxdepth 1 -name 'trixie-root-*' ! -name "trixie-root-$hash" -exec rm -rf {} +
+  local tmp=$root.tmp t0 old
+  remove_tree "$tmp"
+  for old in "$cache"/trixie-root-*; do
+    if [[ -d $old && $old != "$root" ]]; then remove_tree "$old"; fi
+  done
   t0=$(now)
   if [[ -n ${NAE_TRIXIE_SEED:-} ]]; then
     log "copying $NAE_TRIXIE_SEED (NAE_TRIXIE_SEED)"
