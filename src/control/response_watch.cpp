@@ -16,6 +16,7 @@ bool same(double a, double b, double tolerance) { return std::fabs(a - b) <= tol
 bool ResponseWatchParams::valid() const {
   return min_step_db > 0.0 && flat_fraction > 0.0 && flat_fraction < 1.0 && min_mean >= 0.0 &&
          max_mean > min_mean && max_clip_fraction >= 0.0 && max_clip_fraction < 1.0 &&
+         exposure_quantum_us >= 0.0 &&
          confirmations >= 1 && min_frames >= 1;
 }
 
@@ -75,7 +76,8 @@ bool ResponseWatch::compare(const Group& a, const Group& b, bool adjacent) {
     gain_axis = true;
     lower = std::min(a.at.gain_db, b.at.gain_db);
     upper = std::max(a.at.gain_db, b.at.gain_db);
-  } else if (same(gain_step, 0.0, 0.05) && std::fabs(exposure_step) >= p_.min_step_db) {
+  } else if (same(gain_step, 0.0, 0.05) && std::fabs(exposure_step) >= p_.min_step_db &&
+             std::fabs(b.at.exposure_us - a.at.exposure_us) >= p_.exposure_quantum_us) {
     gain_axis = false;
     lower = std::min(a.at.exposure_us, b.at.exposure_us);
     upper = std::max(a.at.exposure_us, b.at.exposure_us);

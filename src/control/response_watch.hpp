@@ -35,6 +35,10 @@ struct ResponseWatchParams {
   double min_mean = 5.0;
   double max_mean = 200.0;
   double max_clip_fraction = 0.02;
+  // Exposure steps smaller than this can land on the same control value: UVC counts
+  // exposure time in 100 us units (UVC 1.5, 4.2.2.1.4) and libcamera's UVC handler
+  // truncates to them, so 221 -> 263 us is the same 200 us and looks flat.
+  double exposure_quantum_us = 100.0;
   // Flat steps needed before a ceiling is set (one could be a scene change).
   unsigned confirmations = 2;
   // Frames of one setting needed before it can show a flat step against the setting

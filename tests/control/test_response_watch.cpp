@@ -153,3 +153,24 @@ TEST(ResponseWatch, FramesOfThePreviousSettingInAGroupKeepItOut) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(ResponseWatch, ExposureStepsInsideOneUvcUnitAreNotJudged) {
+  // libcamera's UVC handler truncates exposure to 100 us units: 110/187 us are both
+  // 100 us and 221/263 us both 200 us, so these steps are flat without any clamp.
+  ClampingCamera cam;
+  ResponseWatch w;
+  auto truncated = [&](double e) { return cam.frame(std::floor(e / 100.0) * 100.0, 0.0); };
+  for (double e : {110.0, 221.0, 263.0, 111.0, 187.0, 221.0, 263.0, 110.0}) {
+    for (int i = 0; i < 3; ++i) {
+      ResponseSample s = truncated(e);
+      s.applied.exposure_us = e;  // what the element believes
+      w.add(s);
+    }
+  }
+  probe(&w, &cam, 100.0, 6.0);
+  EXPECT_TRUE(std::isinf(w.exposure_ceiling_us()));
+}
+
+}  // namespace

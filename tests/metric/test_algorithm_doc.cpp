@@ -144,6 +144,7 @@ std::map<std::string, Registry> registries() {
         {"min_step_db", num(d.min_step_db)}, {"flat_fraction", num(d.flat_fraction)},
         {"min_mean", num(d.min_mean)}, {"max_mean", num(d.max_mean)},
         {"max_clip_fraction", num(d.max_clip_fraction)},
+        {"exposure_quantum_us", num(d.exposure_quantum_us)},
         {"confirmations", num(d.confirmations)}, {"min_frames", num(d.min_frames)}};
   }
   {
