@@ -79,10 +79,18 @@ void LibcameraActuator::before_source_start() {
   // The same modes prepare() sets (and reports on): set here they reach the
   // camera with its start controls; libcamerasrc 0.7.1 drops a mode set later.
   GObject* object = G_OBJECT(source_);
-  if (has_exposure() && writable_property(object, "exposure-time-mode") != nullptr)
+  const ExposureGain start;  // what the engine takes as in effect before its first command
+  if (has_exposure() && writable_property(object, "exposure-time-mode") != nullptr) {
     set_off(object, "exposure-time-mode", {"manual"});
-  if (has_gain() && writable_property(object, "analogue-gain-mode") != nullptr)
+    // With manual mode and no value, libcamera 0.7.1 started the UVC camera at its
+    // minimum (ExposureTime 0 -> 100 us) some frames in, after frames at the
+    // camera's own setting: start from the value the engine assumes instead.
+    set_numeric(object, exposure_, start.exposure_us);
+  }
+  if (has_gain() && writable_property(object, "analogue-gain-mode") != nullptr) {
     set_off(object, "analogue-gain-mode", {"manual"});
+    set_numeric(object, gain_, db_to_linear(start.gain_db));
+  }
 }
 
 ControlLimits LibcameraActuator::range() const {

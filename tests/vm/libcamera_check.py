@@ -161,12 +161,7 @@ def verify_07(res, sets, decoded, build):
              100 * (best - at["score"]) / (best - med)))
     reachable = uc.GAIN_DEFAULT_CODE * uc.GAIN_DB_PER_CODE
     print("reachable box: gain >= %.1f dB (the camera's default)" % reachable)
-    # Known to miss today (issue 16 open): the first exposure command reaches the camera
-    # as a different value than libcamera's UVC handler should send (1250 us arrived as
-    # exposure_time_absolute 1, not 12), which sends the search to the dark end.
-    uc.verify_convergence(res["events"], build, applied=applied, gain_min_db=reachable,
-                          quality_known_bad="known, issue 16: the first exposure through "
-                                            "libcamera 0.7.1 arrives wrong")
+    uc.verify_convergence(res["events"], build, applied=applied, gain_min_db=reachable)
 
 
 def verify(version, camera_log, results_path, build):

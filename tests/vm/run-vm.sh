@@ -63,9 +63,12 @@ rm -rf "$out"
 mkdir -p "$out"
 console=$out/console.log
 # /dev/kvm boots were seen to hang on these machines: software emulation only.
+# thread=single: with multi-threaded TCG, Debian 13's 6.12 kernel hit "Oops: int3" in
+# sched_clock_cpu during boot in about 1 of 6 runs (QEMU 7.2 racing the kernel's
+# cross-CPU text patching); one TCG thread runs both vCPUs in turn.
 set +e
 timeout --kill-after=10 "$timeout_s" qemu-system-x86_64 \
-  -accel tcg -m 1024 -smp 2 -nodefaults -no-reboot \
+  -accel tcg,thread=single -m 1024 -smp 2 -nodefaults -no-reboot \
   -display none -monitor none -serial "file:$console" \
   -kernel "$kernel" -initrd "$initrd" \
   -append "console=ttyS0 quiet loglevel=3 panic=-1 nae_run=$run nae_out=$g_out nae_build=$g_build nae_load=$modules $g_mounts $g_arg" \

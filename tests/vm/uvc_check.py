@@ -280,12 +280,10 @@ def camsimsrc_converged(build):
     return held
 
 
-def verify_convergence(events, build, applied=None, gain_min_db=0.0, quality_known_bad=None):
+def verify_convergence(events, build, applied=None, gain_min_db=0.0):
     """applied: the setting the camera really held (us, dB) when the element's own
     belief cannot be trusted (libcamera: no per-frame reports); else the event's.
-    gain_min_db: the lowest gain the element can reach (libcamera: the camera's default).
-    quality_known_bad: a reason the converged setting is known to miss the bound
-    today; the result is then printed as NOT MET instead of failing the test."""
+    gain_min_db: the lowest gain the element can reach (libcamera: the camera's default)."""
     exe = os.path.join(build, "src", "tools", "nae-sim")
     converged = [f for n, f in events if n == "noiseawareae-converged"]
     if not check(converged, "the search converged"):
@@ -307,12 +305,9 @@ def verify_convergence(events, build, applied=None, gain_min_db=0.0, quality_kno
     check(start["score"] < bound, "the camera's power-on setting %.0f us %.1f dB scores %.4f, "
           "below the bound (so the check can fail)" % (start["exposure_us"], start["gain_db"],
                                                        start["score"]))
-    what = ("converged %.0f us %.1f dB scores %.4f >= best - %.0f%% of (best - median) = %.4f"
-            % (held["exposure-time"], held["gain"], at["score"], 100 * TOLERANCE, bound))
-    if quality_known_bad is None:
-        check(at["score"] >= bound, what)
-    else:
-        print(("ok: " if at["score"] >= bound else "NOT MET (%s): " % quality_known_bad) + what)
+    check(at["score"] >= bound,
+          "converged %.0f us %.1f dB scores %.4f >= best - %.0f%% of (best - median) = %.4f"
+          % (held["exposure-time"], held["gain"], at["score"], 100 * TOLERANCE, bound))
     ref = camsimsrc_converged(build)
     if check(ref is not None, "camsimsrc with the same scene converged"):
         ref_at = nae_sim(exe, "--score-at", "%g:%g" % (ref["exposure-time"], ref["gain"]),
