@@ -14,7 +14,13 @@ here=$(cd "$(dirname "$0")" && pwd)
 src=$(cd "$here/../.." && pwd -P)
 build=$(cd "${1:?usage: run-libcamera.sh BUILD_DIR}" && pwd -P)
 cam=$build/src/tools/nae-uvc-cam
-[[ -x $cam ]] || { echo "SKIP: nae-uvc-cam not built (install libusbredirparser-dev, e.g. scripts/deps vm, and reconfigure)"; exit 77; }
+if [[ ! -x $cam ]]; then
+  # Installed but not built: a tree configured before the library came (a skip would hide it).
+  if pkg-config --exists libusbredirparser-0.5 2>/dev/null; then
+    echo "FAIL: nae-uvc-cam not built although libusbredirparser is installed: reconfigure ($build)"; exit 1
+  fi
+  echo "SKIP: nae-uvc-cam not built (install libusbredirparser-dev, e.g. scripts/deps vm, and reconfigure)"; exit 77
+fi
 [[ -x $build/src/tools/nae-sim ]] || { echo "FAIL: nae-sim not built"; exit 1; }
 command -v debootstrap >/dev/null || { echo "SKIP: debootstrap not found (install debootstrap, e.g. scripts/deps vm)"; exit 77; }
 [[ $(id -u) == 0 ]] || { echo "SKIP: making the Debian 13 root needs root (debootstrap, chroot)"; exit 77; }

@@ -13,7 +13,13 @@ here=$(cd "$(dirname "$0")" && pwd)
 build=$(cd "${1:?usage: run-uvc.sh BUILD_DIR}" && pwd -P)
 cam=$build/src/tools/nae-uvc-cam
 sim=$build/src/tools/nae-sim
-[[ -x $cam ]] || { echo "SKIP: nae-uvc-cam not built (install libusbredirparser-dev, e.g. scripts/deps vm, and reconfigure)"; exit 77; }
+if [[ ! -x $cam ]]; then
+  # Installed but not built: a tree configured before the library came (a skip would hide it).
+  if pkg-config --exists libusbredirparser-0.5 2>/dev/null; then
+    echo "FAIL: nae-uvc-cam not built although libusbredirparser is installed: reconfigure ($build)"; exit 1
+  fi
+  echo "SKIP: nae-uvc-cam not built (install libusbredirparser-dev, e.g. scripts/deps vm, and reconfigure)"; exit 77
+fi
 [[ -x $sim ]] || { echo "FAIL: $sim not built"; exit 1; }
 work=$build/tests/vm
 mkdir -p "$work"
