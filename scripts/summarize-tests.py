@@ -10,6 +10,7 @@ Usage: summarize-tests.py [--failed NAME]... LOGDIR...   (LOGDIR: BUILDDIR/meson
 with several, each test line names its build dir).  Exit 1 on any failure."""
 import json
 import os
+import re
 import sys
 import xml.etree.ElementTree as ET
 
@@ -18,7 +19,13 @@ def case_counts(junit_path):
     """{meson test name: [passed, failed, skipped]} for GoogleTest cases."""
     counts = {}
     try:
-        root = ET.parse(junit_path).getroot()
+        with open(junit_path, "rb") as f:
+            text = f.read().decode("utf-8", "replace")
+        # Captured output can hold control characters (libcamera's ANSI colours in the
+        # VM tests), which XML 1.0 forbids: without this the whole report is lost and
+        # every GoogleTest executable counts as one test.
+        text = re.sub(r"[\x00-\x08\x0b\x0c\x0e-\x1f]", "?", text)
+        root = ET.fromstring(text)
     except (OSError, ET.ParseError):
         return counts
     for suite in root.iter("testsuite"):
