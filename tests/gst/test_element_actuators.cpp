@@ -380,13 +380,13 @@ Tally run(GstElement* pipeline) {
   return t;
 }
 
-std::string pipeline(bool live) {  // live=false: count-only attribution
-  return std::string("camsimsrc is-live=") + (live ? "true" : "false") +
-         " applied-meta=false response=linear control-delay=1 num-buffers=150 "
-         "exposure-time=1500 gain=0 ! video/x-raw,format=GRAY8,width=160,height=120,"
-         "framerate=30/1 ! queue min-threshold-buffers=5 max-size-buffers=6 max-size-bytes=0 "
-         "max-size-time=0 ! noiseawareae name=ae interval=0 settle-frames=1 hold-interval=1 ! "
-         "fakesink sync=false";
+// A live camera (frames attributed by capture time) behind the 5-frame queue.
+std::string live_pipeline() {
+  return "camsimsrc is-live=true applied-meta=false response=linear control-delay=1 "
+         "num-buffers=150 exposure-time=1500 gain=0 ! video/x-raw,format=GRAY8,width=160,"
+         "height=120,framerate=30/1 ! queue min-threshold-buffers=5 max-size-buffers=6 "
+         "max-size-bytes=0 max-size-time=0 ! noiseawareae name=ae interval=0 settle-frames=1 "
+         "hold-interval=1 ! fakesink sync=false";
 }
 
 }  // namespace queue_attribution
@@ -397,7 +397,7 @@ std::string pipeline(bool live) {  // live=false: count-only attribution
 // test fails: stale queued frames are then scored as the new setting.
 TEST_F(Actuators, LiveTimestampsKeepQueuedFramesFromBeingAttributedToANewCommand) {
   if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
-  parse(queue_attribution::pipeline(true).c_str());
+  parse(queue_attribution::live_pipeline().c_str());
   const queue_attribution::Tally live = queue_attribution::run(pipeline_);
   RecordProperty("live_wrong", std::to_string(live.wrong) + "/" + std::to_string(live.frames));
   ASSERT_GE(live.frames, 40) << "too few settled frames to judge";
