@@ -9,9 +9,13 @@ if get_option('b_sanitize').contains('address')
 endif
 
 # lsan.supp must hold on a machine without llvm-symbolizer or libc6-dbg (issue 14):
-# a GStreamer suite run with both hidden (root only; skipped otherwise).
+# GLib's dropped quark block (forced by quark_block_drop) and a GStreamer suite,
+# run with both hidden (root only; skipped otherwise).
 if get_option('b_sanitize').contains('address') and is_variable('camsimsrc_test_exe')
+  quark_block_drop_exe = executable('quark_block_drop', 'quark_block_drop.cpp',
+    dependencies: dependency('glib-2.0'))
   test('lsan_unsymbolized', find_program('bash'),
-    args: [files('check-unsymbolized.sh'), camsimsrc_test_exe, nae_gst_plugin_dir],
+    args: [files('check-unsymbolized.sh'), quark_block_drop_exe, camsimsrc_test_exe,
+           nae_gst_plugin_dir],
     depends: nae_gst_plugin, suite: 'sanitizers', timeout: 180)
 endif
