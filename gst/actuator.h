@@ -97,6 +97,14 @@ class Actuator {
   // clamp a control on VIDIOC_S_EXT_CTRLS), so a silent clamp cannot happen.
   // Otherwise the engine watches the frames for commands that change nothing.
   virtual bool applied_is_read_back() const { return false; }
+
+  // True when a command can be lost after apply() succeeded.  libcamerasrc
+  // (0.4.0 to 0.7.1 at least, gstlibcamerasrc.cpp queueRequest) moves its
+  // pending controls into a new request before it has a buffer for it, and
+  // drops that request when its pool is empty: the first command of every
+  // run in tests/vm/run-libcamera.sh never reached the camera.  The engine
+  // sets such a command once more on the next frame and waits from there.
+  virtual bool commands_may_be_dropped() const { return false; }
 };
 
 // The element upstream of `sinkpad` that makes the frames: follows pad peers

@@ -30,6 +30,7 @@ class LibcameraActuator : public Actuator {
   ActuatorStatus apply(const ExposureGain& target, std::uint64_t command_id,
                        ExposureGain* applied) override;
   bool readback_confirms() const override { return true; }
+  bool commands_may_be_dropped() const override { return true; }
 
  private:
   GstElement* source_;

@@ -396,6 +396,20 @@ bool Engine::captured_after_command(GstClockTime frame_rt) const {
          frame_rt >= pending_rt_;
 }
 
+// Sets the command in flight once more (Actuator::commands_may_be_dropped) and
+// restarts its wait: whichever of the two sets reached the camera, the frames
+// captured from now on, after settle-frames, show it.  Costs one frame per command.
+void Engine::reassert_command() {
+  if (!reassert_due_) return;
+  reassert_due_ = false;
+  if (!have_pending_) return;
+  ExposureGain got = pending_.value;
+  // A failure here was warned about at the first apply, or will be at the next.
+  if (!actuator_->apply(pending_.value, pending_.command_id, &got).ok) return;
+  frames_since_command_ = 0;
+  pending_rt_ = live_running_time_now();
+}
+
 AppliedControls Engine::attribute(GstBuffer* buffer, GstClockTime frame_rt, bool* known,
                                   bool* settling) {
   const NaeAppliedControlsMeta* meta = nae_buffer_get_applied_controls_meta(buffer);
@@ -464,6 +478,7 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
   const GstClockTime frame_rt = time_segment && GST_CLOCK_TIME_IS_VALID(pts)
                                     ? gst_segment_to_running_time(segment, GST_FORMAT_TIME, pts)
                                     : GST_CLOCK_TIME_NONE;
+  if (control && actuator_ && prepared_ && !degraded_) reassert_command();
   bool known = false, settling = false;
   const AppliedControls applied = attribute(frame->buffer, frame_rt, &known, &settling);
   const bool controlling = control && actuator_ && prepared_ && !degraded_ && controller_;
@@ -523,6 +538,7 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
       if (!resend) {
         frames_since_command_ = 0;
         pending_rt_ = live_running_time_now();
+        reassert_due_ = st.ok && actuator_->commands_may_be_dropped();
       }
       controls_known_ = true;
     }

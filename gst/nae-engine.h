@@ -125,6 +125,7 @@ class Engine {
   // Live sources only: whether a frame of running time frame_rt was captured
   // after the pending command was applied (true when either time is unknown).
   bool captured_after_command(GstClockTime frame_rt) const;
+  void reassert_command();
   // The pipeline clock's running time now, when the upstream is live; else NONE.
   GstClockTime live_running_time_now();
   // Hold state: summary of this frame and whether the full metric must run on it.
@@ -167,6 +168,7 @@ class Engine {
   // Running time at which the pending command was applied (live upstream only):
   // frames captured before it (still in a queue upstream) do not count as settled.
   GstClockTime pending_rt_ = GST_CLOCK_TIME_NONE;
+  bool reassert_due_ = false;  // set the pending command again on the next frame
   int upstream_live_ = -1;  // latency query answer: 1 live, 0 not, -1 not asked yet
   bool controls_known_ = false;
   bool frame_had_meta_ = false;  // the last attributed buffer carried NaeAppliedControlsMeta

@@ -124,6 +124,44 @@ def verify_04(res, sets):
     check(any(e["control"] == "gain" for e in sets), "the camera got gain commands")
 
 
+def libcamera_uvc_codes(exposure_us, gain_db):
+    """The V4L2 codes libcamera 0.7's UVC handler derives from a request
+    (pipeline/uvcvideo/uvcvideo.cpp, processControl): ExposureTime / 100,
+    truncated; AnalogueGain linear in the code with 1.0 at the default code, 4.0
+    at the maximum, or 0.5 at the minimum where that line would go below 0.5."""
+    lo, default, hi = 0, uc.GAIN_DEFAULT_CODE, uc.GAIN_MAX_CODE
+    m = (4.0 - 1.0) / (hi - default)
+    p = 1.0 - m * default
+    if m * lo + p < 0.5:
+        m = (1.0 - 0.5) / (default - lo)
+        p = 1.0 - m * default
+    analogue = 10.0 ** (gain_db / 20.0)
+    return int(exposure_us) // 100, int(round((analogue - p) / m))
+
+
+def verify_scored(res):
+    """The first settled frame of each command (the one the search scores) shows
+    what the element believed: a command libcamerasrc dropped would not."""
+    scored, wrong, prev = [], [], None
+    for m in res["messages"]:
+        truth = res["stamps"].get(str(m["timestamp"]))
+        if truth is None or m["settling"] or not m["controls-known"] or m["command-id"] == 0:
+            continue
+        if m["command-id"] != prev:
+            scored.append(m)
+            if libcamera_uvc_codes(m["exposure-time"], m["gain"]) != (truth["exposure_100us"],
+                                                                      truth["gain_code"]):
+                wrong.append((m, truth))
+        prev = m["command-id"]
+    for m, truth in wrong[:8]:
+        print("  command %d scored on frame %d: element %.0f us %.2f dB, camera %d x100 us gain %d"
+              % (m["command-id"], m["frame"], m["exposure-time"], m["gain"], truth["exposure_100us"],
+                 truth["gain_code"]))
+    check(len(scored) >= 3 and not wrong,
+          "every scored frame shows the command the element believed in effect (%d wrong of %d)"
+          % (len(wrong), len(scored)))
+
+
 def verify_07(res, sets, decoded, build):
     check(not res["warnings"], "no warnings (%s)" % res["warnings"])
     manual = next((i for i, e in enumerate(sets) if e["control"] == "ae_mode" and e["value"] == 1), None)
@@ -139,6 +177,7 @@ def verify_07(res, sets, decoded, build):
           % (sorted(gains), uc.GAIN_DEFAULT_CODE))
     check(res["after"].get("auto_exposure") == 1, "auto exposure is manual after the run (%s)"
           % res["after"])
+    verify_scored(res)
     # libcamerasrc reports no applied values: judge what the camera held at the end.
     last = decoded[-1]
     applied = {"exposure-time": last["exposure_100us"] * uc.EXPOSURE_UNIT_US,
