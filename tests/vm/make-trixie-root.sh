@@ -10,12 +10,14 @@
 # under a lock; the plugin build goes to BUILD_DIR/tests/vm/trixie-build.
 # Usage: make-trixie-root.sh CACHE_DIR SOURCE_DIR BUILD_DIR
 #   Prints "ROOT KERNEL_PACKAGE" (Debian 13's kernel, its .deb in CACHE_DIR for
-#   make-guest.sh) on stdout; logs and timings on stderr.
+#   make-guest.sh) on stdout; logs and timings on stderr.  BUILD_DIR "-": the
+#   root and the kernel only (scripts/test makes them while the host tree builds).
 # Environment: NAE_TRIXIE_SEED: an existing trixie root to copy instead of running
 #   debootstrap (development; the missing packages are then installed with apt-get).
 set -euo pipefail
 
-cache=$1 src=$(cd "$2" && pwd -P) build=$(cd "$3" && pwd -P)
+cache=$1 src=$(cd "$2" && pwd -P) build=$3
+[[ $build == - ]] || build=$(cd "$build" && pwd -P)
 mirror=http://deb.debian.org/debian
 packages=(gstreamer1.0-libcamera libcamera-tools gstreamer1.0-tools gstreamer1.0-plugins-base
           v4l-utils udev meson ninja-build g++ pkg-config libgstreamer1.0-dev
@@ -122,6 +124,8 @@ if [[ -z $kpkg ]] || ! kernel_cached; then
   fi
   log "downloaded $kpkg in $(took "$t0") s"
 fi
+
+[[ $build != - ]] || { echo "$root $kpkg"; exit 0; }
 
 # The plugin, built in the root: the source read-only, the build tree in BUILD_DIR.
 out=$build/tests/vm/trixie-build
