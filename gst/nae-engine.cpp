@@ -233,7 +233,9 @@ void Engine::classify_source(GstElement* /*self*/, GstPad* sinkpad) {
 // answer (else, e.g. before linking, try again on the first frame).
 void Engine::resolve_actuator(bool final) {
   actuator_.reset();
-  response_.reset();  // ceilings belong to one camera
+  response_.reset();  // ceilings and delays belong to one camera
+  delay_.reset();
+  learned_settle_ = 0;
   release_source();
   prepared_ = degraded_ = false;
   std::string path;
@@ -351,6 +353,8 @@ void Engine::before_source_start() {
 void Engine::stop() {
   upstream_live_ = -1;
   response_.reset();
+  delay_.reset();
+  learned_settle_ = 0;
   pending_rt_ = GST_CLOCK_TIME_NONE;
   actuator_.reset();
   release_source();
@@ -410,8 +414,31 @@ void Engine::reassert_command() {
   pending_rt_ = live_running_time_now();
 }
 
-AppliedControls Engine::attribute(GstBuffer* buffer, GstClockTime frame_rt, bool* known,
-                                  bool* settling) {
+// Counts a frame captured after the pending command; true once enough have passed:
+// settle_now() of them and, for a timed big step, the image has shown the command
+// (or it waited max_wait_frames more for it).
+bool Engine::counted_frame_settles(double frame_mean) {
+  ++frames_since_command_;
+  const bool shown = delay_.frame(frames_since_command_, frame_mean);
+  learn_delay();
+  const unsigned settle = settle_now();
+  if (!shown && frames_since_command_ > settle + delay_.params().max_wait_frames) delay_.give_up();
+  return frames_since_command_ > settle && !delay_.waiting();
+}
+
+void Engine::learn_delay() {
+  const unsigned need = delay_.needed_settle();
+  if (need <= settle_now()) return;
+  warn(fmt("a command showed in the image only %u frames after it (the camera's delay, or "
+           "frames queued upstream), later than settle-frames=%u allows: letting %u frames pass "
+           "per command from now on (measured from the image; settle-frames=%u starts with it)",
+           need + 1, settle_now(), need, need),
+       fmt("settle:%u", need));
+  learned_settle_ = need;
+}
+
+AppliedControls Engine::attribute(GstBuffer* buffer, GstClockTime frame_rt, double frame_mean,
+                                  bool* known, bool* settling) {
   const NaeAppliedControlsMeta* meta = nae_buffer_get_applied_controls_meta(buffer);
   frame_had_meta_ = meta != nullptr;
   if (meta != nullptr) {
@@ -425,7 +452,7 @@ AppliedControls Engine::attribute(GstBuffer* buffer, GstClockTime frame_rt, bool
       if (auto* ls = dynamic_cast<LadderSearchController*>(controller_.get())) ls->set_params(ladder_params(s_, true));
     }
   } else if (have_pending_ && captured_after_command(frame_rt) &&
-             ++frames_since_command_ > s_.settle_frames) {
+             counted_frame_settles(frame_mean)) {
     if (actuator_ && actuator_->readback_confirms()) {
       // Wait until the camera reports the commanded values (within the
       // sensor's quantisation), but not forever: a camera that rounds
@@ -436,7 +463,7 @@ AppliedControls Engine::attribute(GstBuffer* buffer, GstClockTime frame_rt, bool
                          std::fabs(now.exposure_us - pending_.value.exposure_us) <=
                              0.05 * pending_.value.exposure_us + 1.0 &&
                          std::fabs(now.gain_db - pending_.value.gain_db) <= 0.2;
-      if (close || frames_since_command_ > 4 * s_.settle_frames + 8) {
+      if (close || frames_since_command_ > 4 * settle_now() + 8) {
         in_effect_ = AppliedControls{read ? now : pending_.value, pending_.command_id};
         have_pending_ = false;
       }
@@ -479,8 +506,14 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
                                     ? gst_segment_to_running_time(segment, GST_FORMAT_TIME, pts)
                                     : GST_CLOCK_TIME_NONE;
   if (control && actuator_ && prepared_ && !degraded_) reassert_command();
+  // Only while a big step waits for the image: a subsampled mean, cheap.
+  double watch_mean = -1.0;
+  if (delay_.waiting()) {
+    const ImageView& plane = planes.rgb ? planes.g : planes.luma;
+    watch_mean = summarize(plane, summary_step(plane.width, plane.height)).mean;
+  }
   bool known = false, settling = false;
-  const AppliedControls applied = attribute(frame->buffer, frame_rt, &known, &settling);
+  const AppliedControls applied = attribute(frame->buffer, frame_rt, watch_mean, &known, &settling);
   const bool controlling = control && actuator_ && prepared_ && !degraded_ && controller_;
   // Holding: converged, and the hold command confirmed for this frame.
   const bool holding = controlling && controller_->state() == ControllerState::Converged &&
@@ -533,6 +566,11 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
       // them) keeps their apply time and settle count: with a deep queue upstream,
       // restarting the wait on every resend would never let the command settle.
       const bool resend = have_pending_ && same_values(got, pending_.value);
+      if (!resend) {
+        // Timed only from a settled setting whose frame mean is this frame's.
+        const bool from_settled = !have_pending_ && controls_known_ && !frame_had_meta_ && full;
+        delay_.command(from_settled ? stops_between(in_effect_.value, got) : NAN, full ? r.mean : -1.0);
+      }
       pending_ = AppliedControls{got, out.command->id};
       have_pending_ = true;
       if (!resend) {

@@ -16,6 +16,8 @@
 #include "control/ladder_search_controller.hpp"
 #include "control/mean_brightness_controller.hpp"
 #include "control/nelder_mead_controller.hpp"
+#include "control/delay_watch.hpp"
+#include "control/exposure_split.hpp"
 #include "control/response_watch.hpp"
 #include "metric/quality_metric.hpp"
 #include "metric/hold_watch.hpp"
@@ -121,7 +123,8 @@ class Engine {
   void warn(const std::string& text, const std::string& key);
   // Controls in effect for this buffer; *settling: a command is in flight and unconfirmed.
   // frame_rt: the buffer's running time (GST_CLOCK_TIME_NONE when unknown).
-  AppliedControls attribute(GstBuffer* buffer, GstClockTime frame_rt, bool* known, bool* settling);
+  AppliedControls attribute(GstBuffer* buffer, GstClockTime frame_rt, double frame_mean, bool* known,
+                            bool* settling);
   // Live sources only: whether a frame of running time frame_rt was captured
   // after the pending command was applied (true when either time is unknown).
   bool captured_after_command(GstClockTime frame_rt) const;
@@ -178,6 +181,13 @@ class Engine {
   ResponseWatch response_;
   // Feeds one settled, fully measured frame to response_; narrows the box when it learns.
   void watch_response(const AppliedControls& applied, const MetricResult& r);
+  // Frames the camera takes to show a command, timed on big steps (sources that report
+  // nothing): a camera slower than settle-frames raises the count, never lowers it.
+  DelayWatch delay_;
+  unsigned learned_settle_ = 0;
+  unsigned settle_now() const { return std::max(s_.settle_frames, learned_settle_); }
+  void learn_delay();
+  bool counted_frame_settles(double frame_mean);
   // Command ids sent to the source stay increasing across controller rebuilds.
   std::uint64_t id_offset_ = 0;
   std::uint64_t last_issued_id_ = 0;

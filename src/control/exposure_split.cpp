@@ -34,4 +34,10 @@ double stops_to_mean(double mean, double target, double gamma) {
   return gamma * std::log2(std::max(1.0, target) / m);
 }
 
+double stops_between(const ExposureGain& from, const ExposureGain& to) {
+  if (!(from.exposure_us > 0.0) || !(to.exposure_us > 0.0)) return std::nan("");
+  return std::log2(to.exposure_us / from.exposure_us) +
+         (to.gain_db - from.gain_db) / (20.0 * std::log10(2.0));
+}
+
 }  // namespace nae

@@ -35,4 +35,8 @@ class ExposureSplit {
 // a camera curve of exponent 1/gamma (sRGB-like: gamma 2.2); `mean` is floored at 1.
 double stops_to_mean(double mean, double target, double gamma = 2.2);
 
+// Change of total exposure from `from` to `to` in stops: log2 of the exposure ratio plus
+// the gain difference (20 log10 2 = 6.02 dB per stop).  NaN unless both exposures are > 0.
+double stops_between(const ExposureGain& from, const ExposureGain& to);
+
 }  // namespace nae

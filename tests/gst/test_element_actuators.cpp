@@ -180,7 +180,10 @@ TEST_F(Actuators, SourceFoundFromInsideABin) {
   parse("naetestpropsrc name=cam num-buffers=60 ! ( queue ! noiseawareae name=ae ) ! fakesink");
   Collected c;
   ASSERT_TRUE(nae_test::run_to_eos(pipeline_, &c));
-  EXPECT_TRUE(c.warnings.empty()) << c.warnings[0];
+  // The queue holds frames of this non-live source (counted attribution), so the
+  // element may say it lets more frames pass per command; nothing else.
+  for (const std::string& w : c.warnings)
+    EXPECT_NE(w.find("showed in the image only"), std::string::npos) << w;
   EXPECT_EQ(string_prop("ae", "actuator"), "properties");
   EXPECT_GT(uint_prop("cam", "control-writes"), 0u);
 }
@@ -354,8 +357,10 @@ struct Tally {
   int wrong = 0;   // of those, brightness off by > 25 % from the attributed setting
 };
 
-Tally run(GstElement* pipeline) {
-  Collected c;
+// max_mean: frames brighter than this are not judged (clipping bends the response).
+Tally run(GstElement* pipeline, Collected* collected = nullptr, double max_mean = 150.0) {
+  Collected own;
+  Collected& c = collected != nullptr ? *collected : own;
   Tally t;
   if (!nae_test::run_to_eos(pipeline, &c, 60.0)) return t;
   std::vector<double> ratio;
@@ -367,7 +372,7 @@ Tally run(GstElement* pipeline) {
         !gst_structure_get_boolean(s, "controls-known", &known) || !known ||
         measured == nullptr || std::string(measured) != "full" ||
         !nae_test::has_double(s, "exposure-time", &e) || !nae_test::has_double(s, "gain", &g) ||
-        !nae_test::has_double(s, "mean", &mean) || mean < 10.0 || mean > 150.0 || e <= 0.0)
+        !nae_test::has_double(s, "mean", &mean) || mean < 10.0 || mean > max_mean || e <= 0.0)
       continue;
     ratio.push_back(mean / (e * std::pow(10.0, g / 20.0)));
   }
@@ -403,6 +408,31 @@ TEST_F(Actuators, LiveTimestampsKeepQueuedFramesFromBeingAttributedToANewCommand
   ASSERT_GE(live.frames, 40) << "too few settled frames to judge";
   EXPECT_LE(live.wrong, live.frames / 50)
       << live.wrong << " of " << live.frames << " frames scored as a setting they were not taken with";
+}
+
+// Issue 16: a camera slower than settle-frames (6 frames to apply a command, the
+// element's default settle is 3) that reports nothing per frame.  The element times
+// its big steps in the image, says so once, and lets enough frames pass from then
+// on: the scored frames show the settings they are attributed to.  Without the
+// measurement the search, fed frames of earlier settings, wanders into clipping
+// (3 frames left to judge here) and the test fails.
+TEST_F(Actuators, ACameraSlowerThanSettleFramesIsMeasuredFromTheImage) {
+  if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
+  parse("camsimsrc is-live=true applied-meta=false response=linear control-delay=6 "
+        "num-buffers=180 exposure-time=1500 gain=0 ! video/x-raw,format=GRAY8,width=160,"
+        "height=120,framerate=30/1 ! noiseawareae name=ae interval=0 hold-interval=1 ! "
+        "fakesink sync=false");
+  Collected c;
+  // This scene's optimum has a frame mean of about 155; up to 175 its response bends
+  // by under 10 % (the tally's tolerance is 25 %).
+  const queue_attribution::Tally slow = queue_attribution::run(pipeline_, &c, 175.0);
+  RecordProperty("slow_wrong", std::to_string(slow.wrong) + "/" + std::to_string(slow.frames));
+  ASSERT_GE(slow.frames, 40) << "too few settled frames to judge";
+  EXPECT_LE(slow.wrong, slow.frames / 50)
+      << slow.wrong << " of " << slow.frames << " frames scored as a setting they were not taken with";
+  int delay_warnings = 0;
+  for (const std::string& w : c.warnings) delay_warnings += w.find("showed in the image only") != std::string::npos;
+  EXPECT_GE(delay_warnings, 1) << "the slow camera went unnoticed";
 }
 
 // Issue 16: a camera that takes any gain and silently applies at most 12 dB (as a

@@ -21,6 +21,7 @@
 #include "control/ladder_search_controller.hpp"
 #include "control/mean_brightness_controller.hpp"
 #include "control/nelder_mead_controller.hpp"
+#include "control/delay_watch.hpp"
 #include "control/response_watch.hpp"
 #include "metric/hold_watch.hpp"
 #include "metric/pca_noise_estimator.hpp"
@@ -148,6 +149,14 @@ std::map<std::string, Registry> registries() {
         {"confirmations", num(d.confirmations)}, {"min_frames", num(d.min_frames)}};
   }
   {
+    const DelayWatchParams d;
+    r["DelayWatchParams"] = {
+        {"min_step_stops", num(d.min_step_stops)}, {"moved_log2", num(d.moved_log2)},
+        {"stable_log2", num(d.stable_log2)}, {"min_mean", num(d.min_mean)},
+        {"max_mean", num(d.max_mean)}, {"max_wait_frames", num(d.max_wait_frames)},
+        {"max_settle_frames", num(d.max_settle_frames)}, {"max_give_ups", num(d.max_give_ups)}};
+  }
+  {
     // Quoted in prose only (the PCA estimator section).
     const PcaNoiseParams d;
     r["PcaNoiseParams"] = {
@@ -259,7 +268,7 @@ TEST(AlgorithmDoc, ParameterTablesMatchTheCode) {
   }
   for (const char* t : {"MetricParams", "NelderMeadParams", "MeanBrightnessParams",
                         "GradientAscentParams", "SensorParams", "LadderSearchParams",
-                        "HoldWatchParams", "ResponseWatchParams"})
+                        "HoldWatchParams", "ResponseWatchParams", "DelayWatchParams"})
     EXPECT_TRUE(seen_tables.count(t)) << "no table for " << t;
 }
 
