@@ -54,6 +54,7 @@ enum {
   PROP_GAIN_MIN,
   PROP_GAIN_MAX,
   PROP_SETTLE_FRAMES,
+  PROP_MEASURE_DELAY,
   PROP_ROI_X,
   PROP_ROI_Y,
   PROP_ROI_WIDTH,
@@ -236,6 +237,7 @@ void set_property(GObject* object, guint id, const GValue* value, GParamSpec* ps
       s.limits_set.gain_max = true;
       break;
     case PROP_SETTLE_FRAMES: s.settle_frames = g_value_get_uint(value); break;
+    case PROP_MEASURE_DELAY: s.measure_delay = g_value_get_boolean(value); break;
     case PROP_ROI_X: s.roi.x = g_value_get_uint(value); break;
     case PROP_ROI_Y: s.roi.y = g_value_get_uint(value); break;
     case PROP_ROI_WIDTH: s.roi.width = g_value_get_uint(value); break;
@@ -288,6 +290,7 @@ void get_property(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_GAIN_MIN: g_value_set_double(value, s.limits.gain_min_db); break;
     case PROP_GAIN_MAX: g_value_set_double(value, s.limits.gain_max_db); break;
     case PROP_SETTLE_FRAMES: g_value_set_uint(value, s.settle_frames); break;
+    case PROP_MEASURE_DELAY: g_value_set_boolean(value, s.measure_delay); break;
     case PROP_ROI_X: g_value_set_uint(value, s.roi.x); break;
     case PROP_ROI_Y: g_value_set_uint(value, s.roi.y); break;
     case PROP_ROI_WIDTH: g_value_set_uint(value, s.roi.width); break;
@@ -535,6 +538,12 @@ static void gst_noise_aware_ae_class_init(GstNoiseAwareAeClass* klass) {
                "Sources that do not report applied values: frames after a command that still "
                "show the old values (the next one is attributed to the command)",
                0, 100, d.settle_frames, kMutable);
+  g_object_class_install_property(
+      gobject_class, PROP_MEASURE_DELAY,
+      g_param_spec_boolean("measure-delay", "Measure delay",
+                           "Sources that do not report applied values: time commands of a stop "
+                           "or more in the image and raise settle-frames when the camera is slower",
+                           d.measure_delay, kMutable));
   install_uint(gobject_class, PROP_ROI_X, "roi-x", "ROI x", "Analysis region left edge, pixels",
                0, G_MAXINT, 0, kMutable);
   install_uint(gobject_class, PROP_ROI_Y, "roi-y", "ROI y", "Analysis region top edge, pixels",

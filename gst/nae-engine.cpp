@@ -506,11 +506,14 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
                                     ? gst_segment_to_running_time(segment, GST_FORMAT_TIME, pts)
                                     : GST_CLOCK_TIME_NONE;
   if (control && actuator_ && prepared_ && !degraded_) reassert_command();
-  // Only while a big step waits for the image: a subsampled mean, cheap.
+  // Only while a big step waits for the image: a subsampled mean, cheap, on the
+  // full-range scale of the metric's mean (the reference taken at the command).
   double watch_mean = -1.0;
   if (delay_.waiting()) {
     const ImageView& plane = planes.rgb ? planes.g : planes.luma;
     watch_mean = summarize(plane, summary_step(plane.width, plane.height)).mean;
+    if (planes.limited_range && !planes.rgb)
+      watch_mean = std::clamp((watch_mean - 16.0) * 255.0 / 219.0, 0.0, 255.0);
   }
   bool known = false, settling = false;
   const AppliedControls applied = attribute(frame->buffer, frame_rt, watch_mean, &known, &settling);
@@ -568,7 +571,8 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
       const bool resend = have_pending_ && same_values(got, pending_.value);
       if (!resend) {
         // Timed only from a settled setting whose frame mean is this frame's.
-        const bool from_settled = !have_pending_ && controls_known_ && !frame_had_meta_ && full;
+        const bool from_settled =
+            s_.measure_delay && !have_pending_ && controls_known_ && !frame_had_meta_ && full;
         delay_.command(from_settled ? stops_between(in_effect_.value, got) : NAN, full ? r.mean : -1.0);
       }
       pending_ = AppliedControls{got, out.command->id};

@@ -40,6 +40,7 @@ struct Settings {
     bool exposure_min = false, exposure_max = false, gain_min = false, gain_max = false;
   } limits_set;  // set explicitly: a conflict with the source is then warned about
   unsigned settle_frames = 3;
+  bool measure_delay = true;  // DelayWatch on sources that report nothing
   Roi roi;
   unsigned downscale = 1;
   bool post_messages = true;

@@ -391,7 +391,7 @@ std::string live_pipeline() {
          "num-buffers=150 exposure-time=1500 gain=0 ! video/x-raw,format=GRAY8,width=160,"
          "height=120,framerate=30/1 ! queue min-threshold-buffers=5 max-size-buffers=6 "
          "max-size-bytes=0 max-size-time=0 ! noiseawareae name=ae interval=0 settle-frames=1 "
-         "hold-interval=1 ! fakesink sync=false";
+         "hold-interval=1 measure-delay=false ! fakesink sync=false";
 }
 
 }  // namespace queue_attribution
@@ -399,11 +399,15 @@ std::string live_pipeline() {
 // Issue 16: frames waiting in a queue were captured before a command.  A live
 // source's timestamps say so and the element does not count them as settled.
 // With that check disabled (count-only attribution, as for non-live sources) this
-// test fails: stale queued frames are then scored as the new setting.
+// test fails: stale queued frames are then scored as the new setting.  The delay
+// measurement, which would also catch the queue's delay, is off here
+// (measure-delay=false) so that the timestamps alone are tested.
 TEST_F(Actuators, LiveTimestampsKeepQueuedFramesFromBeingAttributedToANewCommand) {
   if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
   parse(queue_attribution::live_pipeline().c_str());
-  const queue_attribution::Tally live = queue_attribution::run(pipeline_);
+  // The search holds 10 or 12 ms here (equal scores within noise), frame means 135 or
+  // 155: judge up to 175, where this scene's response bends by under 10 %.
+  const queue_attribution::Tally live = queue_attribution::run(pipeline_, nullptr, 175.0);
   RecordProperty("live_wrong", std::to_string(live.wrong) + "/" + std::to_string(live.frames));
   ASSERT_GE(live.frames, 40) << "too few settled frames to judge";
   EXPECT_LE(live.wrong, live.frames / 50)
@@ -423,8 +427,7 @@ TEST_F(Actuators, ACameraSlowerThanSettleFramesIsMeasuredFromTheImage) {
         "height=120,framerate=30/1 ! noiseawareae name=ae interval=0 hold-interval=1 ! "
         "fakesink sync=false");
   Collected c;
-  // This scene's optimum has a frame mean of about 155; up to 175 its response bends
-  // by under 10 % (the tally's tolerance is 25 %).
+  // The same scene as the queue test: held at 10 or 12 ms, frame means 135 or 155.
   const queue_attribution::Tally slow = queue_attribution::run(pipeline_, &c, 175.0);
   RecordProperty("slow_wrong", std::to_string(slow.wrong) + "/" + std::to_string(slow.frames));
   ASSERT_GE(slow.frames, 40) << "too few settled frames to judge";
