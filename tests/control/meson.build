@@ -13,10 +13,12 @@ closed_loop_test_exe = executable('test_closed_loop',
   dependencies: [nae_sim_dep, gtest_dep])
 # Under emulation (the aarch64 tree: qemu-user, about 11x slower, 675 s for the whole
 # suite) a subset that still runs the ladder, Nelder-Mead and mean AE end to end on the
-# scalar kernels; the native trees run every case.
+# scalar kernels (procedural scenes: that tree has no OpenCV, no photos); the native
+# trees run every case.
 closed_loop_args = meson.is_cross_build() ? ['--gtest_filter=' + ':'.join([
   'Scenes/ClosedLoopConverges.NearSweepOptimumWithoutStaleFrames/0',
-  'ClosedLoop.AllBlackStartRecovers', 'ClosedLoop.LadderFindsTheOptimumFromMaximumGain',
+  'ClosedLoop.AllBlackStartRecovers',
+  'ClosedLoop.LadderReconvergesWithin30FramesAfter4xIlluminationStep',
   'ClosedLoop.LadderHoldsStill300StaticFrames', 'ClosedLoop.StaysPutFor300StaticFrames',
   'ClosedLoop.MeanBaselineReachesTargetMean'])] : []
 test('closed_loop', closed_loop_test_exe, args: closed_loop_args, protocol: 'gtest',
