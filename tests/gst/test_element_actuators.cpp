@@ -405,9 +405,7 @@ std::string live_pipeline() {
 TEST_F(Actuators, LiveTimestampsKeepQueuedFramesFromBeingAttributedToANewCommand) {
   if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
   parse(queue_attribution::live_pipeline().c_str());
-  // The search holds 10 or 12 ms here (equal scores within noise), frame means 135 or
-  // 155: judge up to 175, where this scene's response bends by under 10 %.
-  const queue_attribution::Tally live = queue_attribution::run(pipeline_, nullptr, 175.0);
+  const queue_attribution::Tally live = queue_attribution::run(pipeline_);
   RecordProperty("live_wrong", std::to_string(live.wrong) + "/" + std::to_string(live.frames));
   ASSERT_GE(live.frames, 40) << "too few settled frames to judge";
   EXPECT_LE(live.wrong, live.frames / 50)
@@ -427,7 +425,9 @@ TEST_F(Actuators, ACameraSlowerThanSettleFramesIsMeasuredFromTheImage) {
         "height=120,framerate=30/1 ! noiseawareae name=ae interval=0 hold-interval=1 ! "
         "fakesink sync=false");
   Collected c;
-  // The same scene as the queue test: held at 10 or 12 ms, frame means 135 or 155.
+  // This scene's search holds 10 or 12 ms (equal scores within noise), frame means
+  // 135 or 155: judge up to 175, where its response bends by under 10 % (the
+  // tally's tolerance is 25 %).
   const queue_attribution::Tally slow = queue_attribution::run(pipeline_, &c, 175.0);
   RecordProperty("slow_wrong", std::to_string(slow.wrong) + "/" + std::to_string(slow.frames));
   ASSERT_GE(slow.frames, 40) << "too few settled frames to judge";
