@@ -512,8 +512,7 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
   if (delay_.waiting()) {
     const ImageView& plane = planes.rgb ? planes.g : planes.luma;
     watch_mean = summarize(plane, summary_step(plane.width, plane.height)).mean;
-    if (planes.limited_range && !planes.rgb)
-      watch_mean = std::clamp((watch_mean - 16.0) * 255.0 / 219.0, 0.0, 255.0);
+    if (planes.limited_range && !planes.rgb) watch_mean = limited_to_full_range(watch_mean);
   }
   bool known = false, settling = false;
   const AppliedControls applied = attribute(frame->buffer, frame_rt, watch_mean, &known, &settling);

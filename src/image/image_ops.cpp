@@ -260,6 +260,10 @@ __attribute__((target("ssse3"))) int stretch_row_ssse3(const std::uint8_t* in, i
 
 }  // namespace
 
+double limited_to_full_range(double y) {
+  return std::clamp((y - 16.0) * 255.0 / 219.0, 0.0, 255.0);
+}
+
 ImageView expand_limited_range(const ImageView& y, std::vector<std::uint8_t>& out) {
   if (!y.valid()) return {};
   out.resize(y.pixel_count());

@@ -42,4 +42,8 @@ ImageView pack_copy(const ImageView& src, std::vector<std::uint8_t>& out);
 // frame is scored through this.  Returns an invalid view for an invalid input.
 ImageView expand_limited_range(const ImageView& y, std::vector<std::uint8_t>& out);
 
+// The same stretch for one value, unrounded ((y - 16) * 255 / 219, clipped to
+// 0..255): a mean of limited-range codes on the full-range scale.
+double limited_to_full_range(double y);
+
 }  // namespace nae

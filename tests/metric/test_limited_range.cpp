@@ -51,6 +51,15 @@ TEST(LimitedRange, EndpointsAndMonotone) {
   EXPECT_FALSE(expand_limited_range(ImageView(), out).valid());
 }
 
+// The unrounded one-value form (means) rounds to what the plane stretch writes.
+TEST(LimitedRange, OneValueStretchMatchesThePlaneStretch) {
+  std::vector<std::uint8_t> in(256), out;
+  for (int v = 0; v < 256; ++v) in[static_cast<std::size_t>(v)] = static_cast<std::uint8_t>(v);
+  const ImageView e = expand_limited_range(ImageView(in.data(), 256, 1, 256), out);
+  for (int v = 0; v < 256; ++v) EXPECT_EQ(std::lround(limited_to_full_range(v)), e.at(v, 0)) << v;
+  EXPECT_DOUBLE_EQ(limited_to_full_range(125.5), (125.5 - 16.0) * 255.0 / 219.0);
+}
+
 TEST(LimitedRange, StridedInputEqualsPacked) {
   const Plane p = test::structured(37, 11, 4.0, 3u);
   std::vector<std::uint8_t> wide(static_cast<std::size_t>(80) * 11, 99), a, b;
