@@ -19,14 +19,16 @@
 namespace nae::gst {
 
 enum class TimeUnit { Microseconds, Milliseconds, Nanoseconds };
-enum class GainUnit { Decibel, Linear };
+// Code: a number without a unit; dB = (value - the property's minimum) x gain-db-per-unit.
+enum class GainUnit { Decibel, Linear, Code };
 
 // Settings of the noiseawareae element that describe the source.
 struct ActuatorConfig {
   unsigned exposure_control_id = 0;   // V4L2 CID override; 0 = EXPOSURE_ABSOLUTE, then EXPOSURE
   unsigned gain_control_id = 0;       // V4L2 CID override; 0 = GAIN, then ANALOGUE_GAIN
   double exposure_unit_us = 100.0;    // us per unit of a V4L2 exposure control that is not EXPOSURE_ABSOLUTE
-  double gain_db_per_unit = 0.1;      // dB per V4L2 gain code above the control's minimum
+  double gain_db_per_unit = 0.1;      // dB per gain code above the control's minimum (V4L2, Code)
+  bool gain_db_per_unit_set = false;  // stated by the user; else assumed, then measured
   std::string exposure_property;      // generic source: property name; empty = guess
   TimeUnit exposure_property_unit = TimeUnit::Microseconds;
   std::string gain_property;          // generic source: property name; empty = guess
@@ -35,6 +37,7 @@ struct ActuatorConfig {
   bool operator==(const ActuatorConfig& o) const {
     return exposure_control_id == o.exposure_control_id && gain_control_id == o.gain_control_id &&
            exposure_unit_us == o.exposure_unit_us && gain_db_per_unit == o.gain_db_per_unit &&
+           gain_db_per_unit_set == o.gain_db_per_unit_set &&
            exposure_property == o.exposure_property &&
            exposure_property_unit == o.exposure_property_unit && gain_property == o.gain_property &&
            gain_property_unit == o.gain_property_unit;
@@ -105,6 +108,15 @@ class Actuator {
   // run in tests/vm/run-libcamera.sh never reached the camera.  The engine
   // sets such a command once more on the next frame and waits from there.
   virtual bool commands_may_be_dropped() const { return false; }
+
+  // True when the gain control has no unit of its own (V4L2 gain codes, a property
+  // in codes), so its dB are (code - minimum) x gain_db_per_unit().  Stated: the user
+  // set gain-db-per-unit; otherwise it is an assumption the engine checks against the
+  // frames (GainScaleWatch) and corrects with set_gain_db_per_unit().
+  virtual bool gain_is_coded() const { return false; }
+  virtual bool gain_scale_stated() const { return false; }
+  virtual double gain_db_per_unit() const { return 0.0; }
+  virtual void set_gain_db_per_unit(double /*db*/) {}
 };
 
 // The element upstream of `sinkpad` that makes the frames: follows pad peers

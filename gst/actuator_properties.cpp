@@ -67,6 +67,32 @@ PropertiesActuator::PropertiesActuator(GstElement* source, const ActuatorConfig&
 
 PropertiesActuator::~PropertiesActuator() { gst_object_unref(source_); }
 
+double PropertiesActuator::gain_to_db(double value) const {
+  switch (config_.gain_property_unit) {
+    case GainUnit::Linear: return linear_to_db(std::max(value, 1e-6));
+    case GainUnit::Code: {
+      double lo = 0.0, hi = 0.0;
+      if (!numeric_range(gain_, &lo, &hi)) lo = 0.0;
+      return (value - lo) * config_.gain_db_per_unit;
+    }
+    case GainUnit::Decibel: break;
+  }
+  return value;
+}
+
+double PropertiesActuator::db_to_gain(double db) const {
+  switch (config_.gain_property_unit) {
+    case GainUnit::Linear: return db_to_linear(db);
+    case GainUnit::Code: {
+      double lo = 0.0, hi = 0.0;
+      if (!numeric_range(gain_, &lo, &hi)) lo = 0.0;
+      return lo + (config_.gain_db_per_unit > 0.0 ? db / config_.gain_db_per_unit : 0.0);
+    }
+    case GainUnit::Decibel: break;
+  }
+  return db;
+}
+
 ActuatorStatus PropertiesActuator::prepare() {
   GObject* object = G_OBJECT(source_);
   // aravissrc: exposure-auto / gain-auto enums with an "off" value.
@@ -83,13 +109,8 @@ ControlLimits PropertiesActuator::range() const {
     r.exposure_max_us = time_to_us(hi, config_.exposure_property_unit);
   }
   if (numeric_range(gain_, &lo, &hi)) {
-    if (config_.gain_property_unit == GainUnit::Linear) {
-      r.gain_min_db = linear_to_db(std::max(lo, 1e-6));
-      r.gain_max_db = linear_to_db(std::max(hi, 1e-6));
-    } else {
-      r.gain_min_db = lo;
-      r.gain_max_db = hi;
-    }
+    r.gain_min_db = gain_to_db(lo);
+    r.gain_max_db = gain_to_db(hi);
   }
   return r;
 }
@@ -102,7 +123,7 @@ bool PropertiesActuator::read(ExposureGain* current) {
     any = true;
   }
   if (has_gain() && get_numeric(G_OBJECT(source_), gain_, &v)) {
-    current->gain_db = config_.gain_property_unit == GainUnit::Linear ? linear_to_db(v) : v;
+    current->gain_db = gain_to_db(v);
     any = true;
   }
   return any;
@@ -129,8 +150,7 @@ ActuatorStatus PropertiesActuator::apply(const ExposureGain& target, std::uint64
     ok = set_numeric(object, exposure_, us_to_time(applied->exposure_us, config_.exposure_property_unit),
                      &exposure_written) && ok;
   if (has_gain()) {
-    const double g = config_.gain_property_unit == GainUnit::Linear ? db_to_linear(applied->gain_db)
-                                                                   : applied->gain_db;
+    const double g = db_to_gain(applied->gain_db);
     ok = set_numeric(object, gain_, g, &gain_written) && ok;
   }
   // Written last, so frames tagged with the id have both new values.

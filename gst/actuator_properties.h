@@ -18,6 +18,10 @@ class PropertiesActuator : public Actuator {
   const char* kind() const override { return "properties"; }
   GstElement* element() const override { return source_; }
   ActuatorStatus prepare() override;
+  bool gain_is_coded() const override { return has_gain() && config_.gain_property_unit == GainUnit::Code; }
+  bool gain_scale_stated() const override { return config_.gain_db_per_unit_set; }
+  double gain_db_per_unit() const override { return config_.gain_db_per_unit; }
+  void set_gain_db_per_unit(double db) override { config_.gain_db_per_unit = db; }
   bool has_exposure() const override { return exposure_ != nullptr; }
   bool has_gain() const override { return gain_ != nullptr; }
   ControlLimits range() const override;
@@ -29,6 +33,9 @@ class PropertiesActuator : public Actuator {
  private:
   PropertiesActuator(GstElement* source, const ActuatorConfig& config, GParamSpec* exposure,
                      GParamSpec* gain);
+  // The gain property's value <-> dB, in gain-property-unit.
+  double gain_to_db(double value) const;
+  double db_to_gain(double db) const;
 
   GstElement* source_;
   ActuatorConfig config_;

@@ -15,6 +15,10 @@ class V4l2Actuator : public Actuator {
   const char* kind() const override { return "v4l2"; }
   GstElement* element() const override { return source_; }
   ActuatorStatus prepare() override;
+  bool gain_is_coded() const override { return has_gain(); }
+  bool gain_scale_stated() const override { return config_.gain_db_per_unit_set; }
+  double gain_db_per_unit() const override { return config_.gain_db_per_unit; }
+  void set_gain_db_per_unit(double db) override { config_.gain_db_per_unit = db; }
   bool has_exposure() const override { return exposure_.id != 0; }
   bool has_gain() const override { return gain_.id != 0; }
   ControlLimits range() const override;

@@ -164,6 +164,7 @@ GType gain_unit_get_type() {
   static const GEnumValue values[] = {
       {static_cast<gint>(nae::gst::GainUnit::Decibel), "Decibels (0 dB = unity)", "db"},
       {static_cast<gint>(nae::gst::GainUnit::Linear), "Linear multiplier (1.0 = unity)", "linear"},
+      {static_cast<gint>(nae::gst::GainUnit::Code), "A code without unit: dB = (value - minimum) x gain-db-per-unit", "code"},
       {0, nullptr, nullptr}};
   if (g_once_init_enter(&type))
     g_once_init_leave(&type, g_enum_register_static("NaeGainUnit", values));
@@ -203,7 +204,10 @@ void set_property(GObject* object, guint id, const GValue* value, GParamSpec* ps
     case PROP_EXPOSURE_CONTROL_ID: s.actuator.exposure_control_id = g_value_get_uint(value); break;
     case PROP_GAIN_CONTROL_ID: s.actuator.gain_control_id = g_value_get_uint(value); break;
     case PROP_EXPOSURE_UNIT_US: s.actuator.exposure_unit_us = g_value_get_double(value); break;
-    case PROP_GAIN_DB_PER_UNIT: s.actuator.gain_db_per_unit = g_value_get_double(value); break;
+    case PROP_GAIN_DB_PER_UNIT:
+      s.actuator.gain_db_per_unit = g_value_get_double(value);
+      s.actuator.gain_db_per_unit_set = true;
+      break;
     case PROP_EXPOSURE_PROPERTY: {
       const gchar* v = g_value_get_string(value);
       s.actuator.exposure_property = v ? v : "";
@@ -499,7 +503,9 @@ static void gst_noise_aware_ae_class_init(GstNoiseAwareAeClass* klass) {
                  "V4L2_CID_EXPOSURE_ABSOLUTE (that one is always 100 us)",
                  1e-3, 1e6, d.actuator.exposure_unit_us, kMutable);
   install_double(gobject_class, PROP_GAIN_DB_PER_UNIT, "gain-db-per-unit", "Gain dB per unit",
-                 "v4l2src: gain in dB = (code - control minimum) * this",
+                 "v4l2src and gain-property-unit=code: gain in dB = (code - minimum) * this; "
+                 "unset, 0.1 is assumed and then measured from the frames (and corrected when "
+                 "the camera's step differs)",
                  1e-4, 100.0, d.actuator.gain_db_per_unit, kMutable);
   g_object_class_install_property(
       gobject_class, PROP_EXPOSURE_PROPERTY,

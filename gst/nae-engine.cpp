@@ -43,12 +43,6 @@ std::string fmt(const char* format, ...) {
   return out;
 }
 
-// The same setting (a resend), to rounding.
-bool same_values(const ExposureGain& a, const ExposureGain& b) {
-  return std::fabs(a.exposure_us - b.exposure_us) <= 1e-6 * std::fabs(b.exposure_us) + 1e-9 &&
-         std::fabs(a.gain_db - b.gain_db) <= 1e-9;
-}
-
 }  // namespace
 
 Engine::Engine(GstElement* owner) : owner_(owner) {
@@ -233,8 +227,10 @@ void Engine::classify_source(GstElement* /*self*/, GstPad* sinkpad) {
 // answer (else, e.g. before linking, try again on the first frame).
 void Engine::resolve_actuator(bool final) {
   actuator_.reset();
-  response_.reset();  // ceilings and delays belong to one camera
+  response_.reset();  // ceilings, delays and the gain scale belong to one camera
   delay_.reset();
+  gain_scale_.reset();
+  gain_scale_done_ = false;
   learned_settle_ = 0;
   release_source();
   prepared_ = degraded_ = false;
@@ -284,6 +280,8 @@ void Engine::rebind_if_source_changed() {
   controls_known_ = false;
   upstream_live_ = -1;
   response_.reset();
+  gain_scale_.reset();
+  gain_scale_done_ = false;
   forget_exact_tags();
   in_effect_ = AppliedControls{};
   if (controller_) controller_->reset();
@@ -354,6 +352,8 @@ void Engine::stop() {
   upstream_live_ = -1;
   response_.reset();
   delay_.reset();
+  gain_scale_.reset();
+  gain_scale_done_ = false;
   learned_settle_ = 0;
   pending_rt_ = GST_CLOCK_TIME_NONE;
   actuator_.reset();
@@ -544,7 +544,10 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
 
   ControllerOutput out;
   if (controlling) check_source_range();
-  if (controlling && full && known && !settling) watch_response(applied, r);
+  if (controlling && full && known && !settling) {
+    watch_response(applied, r);
+    watch_gain_scale(applied, r);
+  }
   if (controlling && !full) {
     // Summary-only frame of the hold: nothing new for the controller.
     out.state = controller_->state();
@@ -567,7 +570,7 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
       // A resend of the values still in flight (the search timed out waiting for
       // them) keeps their apply time and settle count: with a deep queue upstream,
       // restarting the wait on every resend would never let the command settle.
-      const bool resend = have_pending_ && same_values(got, pending_.value);
+      const bool resend = have_pending_ && same_setting(got, pending_.value);
       if (!resend) {
         // Timed only from a settled setting whose frame mean is this frame's.
         const bool from_settled =
@@ -678,7 +681,7 @@ GstStructure* Engine::frame_structure(const MetricResult& r) const {
       last_height_, "measured", G_TYPE_STRING, last_full_ ? "full" : "summary", "metric-frame",
       G_TYPE_UINT64, static_cast<guint64>(metric_frame_), "watch-mean", G_TYPE_DOUBLE,
       summary_.step > 0 ? finite(summary_.mean) : 0.0, "watch-step", G_TYPE_UINT,
-      static_cast<guint>(summary_.step), nullptr);
+      static_cast<guint>(summary_.step), "gain-unit", G_TYPE_STRING, gain_unit_name(), nullptr);
 }
 
 GstStructure* Engine::event_structure(const char* name) const {
@@ -729,6 +732,46 @@ void Engine::watch_response(const AppliedControls& applied, const MetricResult& 
              response_.last_flat_to()),
          fmt("exposure-ceiling:%.0f", response_.exposure_ceiling_us()));
   apply_limits();
+}
+
+const char* Engine::gain_unit_name() const {
+  if (!actuator_ || degraded_ || !actuator_->gain_is_coded()) return "db";
+  if (actuator_->gain_scale_stated()) return "stated";
+  return gain_scale_done_ ? "measured" : "assumed";
+}
+
+void Engine::watch_gain_scale(const AppliedControls& applied, const MetricResult& r) {
+  // Frames attributed by capture time only (as watch_response), from a source whose
+  // gain is a code of assumed size.
+  if (gain_scale_done_ || !actuator_->gain_is_coded() || actuator_->gain_scale_stated() ||
+      frame_had_meta_)
+    return;
+  if (upstream_live_ < 0) live_running_time_now();  // asks once; the first frames count too
+  if (upstream_live_ != 1) return;
+  GST_LOG_OBJECT(owner_, "gain scale sample: %.0f us, %.3g dB, mean %.1f, clipped %.3f / %.3f",
+                 applied.value.exposure_us, applied.value.gain_db, r.mean, r.low_clip_fraction,
+                 r.high_clip_fraction);
+  if (!gain_scale_.add(GainScaleSample{applied.value, r.mean, r.low_clip_fraction,
+                                       r.high_clip_fraction}))
+    return;
+  gain_scale_done_ = true;
+  const double k = gain_scale_.scale(), before = actuator_->gain_db_per_unit();
+  GST_INFO_OBJECT(owner_, "gain scale measured from %zu settings: %.4g dB per code (assumed %.4g)",
+                  gain_scale_.estimates().size(), k * before, before);
+  // Within the measurement's own spread the assumption stands (a restart would cost more).
+  if (std::fabs(k - 1.0) <= gain_scale_.params().agreement) return;
+  actuator_->set_gain_db_per_unit(k * before);
+  warn(fmt("the camera's gain codes measured from the frames at %.3g dB each, not the assumed "
+           "%.3g (gain-db-per-unit unset): gains are in the measured unit from now on and the "
+           "search starts again; set gain-db-per-unit to state the camera's step",
+           k * before, before),
+       "gain-scale");
+  // Every dB value held is (code - minimum) x the old step: rescale, then search again.
+  in_effect_.value.gain_db *= k;
+  pending_.value.gain_db *= k;
+  response_.reset();
+  source_range_ = actuator_->range();
+  rebuild_controller();
 }
 
 void Engine::fill_status(Status* status) const {

@@ -17,6 +17,7 @@
 #include "control/mean_brightness_controller.hpp"
 #include "control/nelder_mead_controller.hpp"
 #include "control/delay_watch.hpp"
+#include "control/gain_scale_watch.hpp"
 #include "control/exposure_split.hpp"
 #include "control/response_watch.hpp"
 #include "metric/quality_metric.hpp"
@@ -182,6 +183,13 @@ class Engine {
   ResponseWatch response_;
   // Feeds one settled, fully measured frame to response_; narrows the box when it learns.
   void watch_response(const AppliedControls& applied, const MetricResult& r);
+  // The dB of a unitless gain code, checked against the frames while the user has not
+  // stated it (Actuator::gain_is_coded); corrected once per camera.
+  GainScaleWatch gain_scale_;
+  bool gain_scale_done_ = false;
+  void watch_gain_scale(const AppliedControls& applied, const MetricResult& r);
+  // "db" (the source's own unit), "stated", "assumed" or "measured" (messages).
+  const char* gain_unit_name() const;
   // Frames the camera takes to show a command, timed on big steps (sources that report
   // nothing): a camera slower than settle-frames raises the count, never lowers it.
   DelayWatch delay_;

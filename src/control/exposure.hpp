@@ -1,6 +1,7 @@
 // Exposure parameters shared by the controllers, the simulator and the element.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 
 namespace nae {
@@ -9,6 +10,12 @@ struct ExposureGain {
   double exposure_us = 10000.0;  // exposure (integration) time, microseconds
   double gain_db = 0.0;          // sensor gain, decibels (0 dB = unity)
 };
+
+// The same setting to rounding (a resend, a read-back of what was set).
+inline bool same_setting(const ExposureGain& a, const ExposureGain& b) {
+  return std::fabs(a.exposure_us - b.exposure_us) <= 1e-6 * std::fabs(b.exposure_us) + 1e-9 &&
+         std::fabs(a.gain_db - b.gain_db) <= 1e-6;
+}
 
 struct ControlLimits {
   double exposure_min_us = 100.0;

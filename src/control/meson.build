@@ -4,4 +4,4 @@ nae_core_sources += files('gradient_ascent_controller.cpp')  # zhang2017-style b
 # ladder search (issue 15) and its pieces
 nae_core_sources += files('exposure_split.cpp', 'score_spread.cpp', 'scene_watch.cpp', 'ladder_search_controller.cpp')
 # silent clamping of sources that report nothing (issue 16)
-nae_core_sources += files('response_watch.cpp', 'delay_watch.cpp')
+nae_core_sources += files('response_watch.cpp', 'delay_watch.cpp', 'gain_scale_watch.cpp')

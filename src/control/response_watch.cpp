@@ -34,10 +34,7 @@ bool ResponseWatch::add(const ResponseSample& s) {
   if (!std::isfinite(s.applied.exposure_us) || !std::isfinite(s.applied.gain_db) ||
       s.applied.exposure_us <= 0.0)
     return false;
-  const bool new_setting = groups_.empty() ||
-                           !same(groups_.back().at.exposure_us, s.applied.exposure_us,
-                                 1e-6 * s.applied.exposure_us) ||
-                           !same(groups_.back().at.gain_db, s.applied.gain_db, 1e-6);
+  const bool new_setting = groups_.empty() || !same_setting(groups_.back().at, s.applied);
   bool lowered = false;
   if (new_setting) {
     // The previous group is complete: compare it with the ones before it.

@@ -2,7 +2,7 @@
 control_test_exe = executable('test_control',
   'test_nelder_mead.cpp', 'test_mean_brightness.cpp',
   'test_gradient_ascent.cpp', 'test_ladder_search.cpp', 'test_response_watch.cpp',
-  'test_delay_watch.cpp',
+  'test_delay_watch.cpp', 'test_gain_scale_watch.cpp',
   dependencies: [nae_core_dep, gtest_dep])
 test('control', control_test_exe, protocol: 'gtest', suite: 'control', timeout: 120)
 

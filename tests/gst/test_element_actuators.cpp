@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <set>
 #include <string>
 #include <vector>
@@ -438,6 +439,64 @@ TEST_F(Actuators, ACameraSlowerThanSettleFramesIsMeasuredFromTheImage) {
   EXPECT_GE(delay_warnings, 1) << "the slow camera went unnoticed";
 }
 
+// Issue 16: a gain that has no unit.  With gain-property-unit=code the element takes
+// camsimsrc's gain (really dB) for codes of the assumed 0.1 dB: each code is really
+// 1 dB, ten times the assumption, as a webcam's unitless gain may be.  From a start at
+// 18 codes the ladder at the lowest gain brackets the start's brightness, so the frames
+// give the real step; the element must say so once, report gains in the measured unit
+// ("gain-unit" measured), and never mislabel them afterwards.  Stated by the user, the
+// step is taken as it is.
+struct CodedGainRun {
+  std::vector<std::string> scale_warnings;
+  std::vector<std::string> units;  // "gain-unit" of each frame message, in order
+};
+
+CodedGainRun run_coded_gain(const char* element_props) {
+  const std::string desc =
+      "camsimsrc name=cam is-live=true applied-meta=false num-buffers=120 exposure-time=1000 "
+      "gain=18 ! video/x-raw,format=GRAY8,width=160,height=120,framerate=30/1 ! noiseawareae "
+      "name=ae interval=0 gain-property-unit=code " + std::string(element_props) +
+      " ! fakesink sync=false";
+  CodedGainRun out;
+  Collected c;
+  EXPECT_TRUE(nae_test::run_description(desc, &c));
+  for (const std::string& w : c.warnings)
+    if (w.find("gain codes measured from the frames") != std::string::npos) out.scale_warnings.push_back(w);
+  for (const GstStructure* s : c.named("noiseawareae")) {
+    const gchar* unit = gst_structure_get_string(s, "gain-unit");
+    out.units.push_back(unit ? unit : "");
+  }
+  return out;
+}
+
+TEST_F(Actuators, AUnitlessGainIsMeasuredFromTheFrames) {
+  if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
+  const CodedGainRun run = run_coded_gain("");
+  ASSERT_EQ(run.scale_warnings.size(), 1u) << "the ten-times step went unnoticed";
+  // "... at 1 dB each, not the assumed 0.1 ...": the number, within 10 %.
+  const std::string& w = run.scale_warnings[0];
+  const std::size_t at = w.find("each, not");
+  ASSERT_NE(at, std::string::npos) << w;
+  const std::size_t num = w.rfind(" at ", at);
+  const double measured = std::atof(w.c_str() + num + 4);
+  EXPECT_NEAR(measured, 1.0, 0.1) << w;
+  ASSERT_FALSE(run.units.empty());
+  EXPECT_EQ(run.units.front(), "assumed");
+  EXPECT_EQ(run.units.back(), "measured");
+  // Once measured, never "assumed" again.
+  const auto first = std::find(run.units.begin(), run.units.end(), "measured");
+  EXPECT_EQ(std::count(first, run.units.end(), "assumed"), 0);
+}
+
+TEST_F(Actuators, AStatedGainStepIsTakenAsItIs) {
+  if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
+  const CodedGainRun run = run_coded_gain("gain-db-per-unit=1");
+  EXPECT_TRUE(run.scale_warnings.empty()) << run.scale_warnings.front();
+  ASSERT_FALSE(run.units.empty());
+  EXPECT_EQ(std::count(run.units.begin(), run.units.end(), "stated"),
+            static_cast<long>(run.units.size()));
+}
+
 // Issue 16: a camera that takes any gain and silently applies at most 12 dB (as a
 // webcam behind libcamera does), reporting nothing per frame.  On this dark scene
 // the search probes high gains; the flat steps above 12 dB must be noticed, so the
@@ -454,18 +513,9 @@ CeilingRun run_dark_scene(Actuators* t, double max_applied_gain_db) {
       "num-buffers=240 max-applied-gain=" + std::to_string(max_applied_gain_db) +
       " ! video/x-raw,format=GRAY8,width=160,height=120,framerate=30/1 ! "
       "noiseawareae name=ae interval=0 ! fakesink sync=false";
-  GError* err = nullptr;
-  GstElement* pipeline = gst_parse_launch(desc.c_str(), &err);
   CeilingRun out;
-  if (pipeline == nullptr) {
-    ADD_FAILURE() << (err ? err->message : "parse failed");
-    g_clear_error(&err);
-    return out;
-  }
   Collected c;
-  EXPECT_TRUE(nae_test::run_to_eos(pipeline, &c, 60.0));
-  gst_element_set_state(pipeline, GST_STATE_NULL);
-  gst_object_unref(pipeline);
+  EXPECT_TRUE(nae_test::run_description(desc, &c));
   for (const std::string& w : c.warnings)
     if (w.find("changed nothing in the image") != std::string::npos) out.ceiling_warnings.push_back(w);
   for (const GstStructure* s : c.named("noiseawareae-converged"))

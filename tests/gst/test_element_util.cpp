@@ -1,5 +1,7 @@
 #include "test_element_util.h"
 
+#include <gtest/gtest.h>
+
 #include <gst/base/gstpushsrc.h>
 
 #include <fcntl.h>
@@ -334,6 +336,21 @@ void drain_bus(GstBus* bus, Collected* out) {
     take(msg, out);
     gst_message_unref(msg);
   }
+}
+
+bool run_description(const std::string& desc, Collected* out, double timeout_s) {
+  GError* err = nullptr;
+  GstElement* pipeline = gst_parse_launch(desc.c_str(), &err);
+  if (pipeline == nullptr) {
+    ADD_FAILURE() << desc << ": " << (err ? err->message : "parse failed");
+    g_clear_error(&err);
+    return false;
+  }
+  g_clear_error(&err);  // a recoverable parse warning
+  const bool eos = run_to_eos(pipeline, out, timeout_s);
+  gst_element_set_state(pipeline, GST_STATE_NULL);
+  gst_object_unref(pipeline);
+  return eos;
 }
 
 bool run_to_eos(GstElement* pipeline, Collected* out, double timeout_s) {

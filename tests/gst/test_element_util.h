@@ -51,6 +51,10 @@ void drain_bus(GstBus* bus, Collected* out);
 // `on_frame_count`: not used; callers read properties afterwards.
 bool run_to_eos(GstElement* pipeline, Collected* out, double timeout_s = 30.0);
 
+// Parses `desc`, runs it to EOS as run_to_eos does and tears it down.  False (with a
+// test failure for a description that does not parse) when it did not reach EOS.
+bool run_description(const std::string& desc, Collected* out, double timeout_s = 60.0);
+
 // A GRAY8 buffer w x h whose luma is `pattern(x, y)`, in a frame of `format`
 // (chroma/padding filled with other values so a wrong plane shows up).
 GstBuffer* make_frame(GstVideoFormat format, int width, int height, int (*pattern)(int, int));

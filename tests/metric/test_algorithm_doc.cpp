@@ -22,6 +22,7 @@
 #include "control/mean_brightness_controller.hpp"
 #include "control/nelder_mead_controller.hpp"
 #include "control/delay_watch.hpp"
+#include "control/gain_scale_watch.hpp"
 #include "control/response_watch.hpp"
 #include "metric/hold_watch.hpp"
 #include "metric/pca_noise_estimator.hpp"
@@ -157,6 +158,17 @@ std::map<std::string, Registry> registries() {
         {"max_settle_frames", num(d.max_settle_frames)}, {"max_give_ups", num(d.max_give_ups)}};
   }
   {
+    const GainScaleWatchParams d;
+    r["GainScaleWatchParams"] = {
+        {"min_mean", num(d.min_mean)}, {"max_mean", num(d.max_mean)},
+        {"max_clip_fraction", num(d.max_clip_fraction)}, {"min_frames", num(d.min_frames)},
+        {"steady_fraction", num(d.steady_fraction)},
+        {"max_bracket_stops", num(d.max_bracket_stops)},
+        {"min_bracket_log2", num(d.min_bracket_log2)}, {"min_step_db", num(d.min_step_db)},
+        {"estimates_needed", num(d.estimates_needed)}, {"agreement", num(d.agreement)},
+        {"history", num(d.history)}};
+  }
+  {
     // Quoted in prose only (the PCA estimator section).
     const PcaNoiseParams d;
     r["PcaNoiseParams"] = {
@@ -268,7 +280,8 @@ TEST(AlgorithmDoc, ParameterTablesMatchTheCode) {
   }
   for (const char* t : {"MetricParams", "NelderMeadParams", "MeanBrightnessParams",
                         "GradientAscentParams", "SensorParams", "LadderSearchParams",
-                        "HoldWatchParams", "ResponseWatchParams", "DelayWatchParams"})
+                        "HoldWatchParams", "ResponseWatchParams", "DelayWatchParams",
+                        "GainScaleWatchParams"})
     EXPECT_TRUE(seen_tables.count(t)) << "no table for " << t;
 }
 

@@ -85,6 +85,9 @@ def guest(out_dir, version):
     print("guest: %d frames in %.1f s (%.1f fps through the element)"
           % (len(msgs), secs, len(msgs) / secs if secs > 0 else 0.0))
     check(eos and not errors, "pipeline ran to EOS without errors")
+    units = sorted(set(str(m.get("gain-unit")) for m in msgs))
+    check(units == ["db"], "the messages say the gain is in dB (libcamera's AnalogueGain has a "
+          "unit) (%s)" % ",".join(units))
     return 1 if vc.failures else 0
 
 

@@ -154,6 +154,9 @@ def guest(out_dir):
     check(eos and not errors, "pipeline ran to EOS without errors")
     check(not warnings, "no warnings")
     check(len(msgs) >= FRAMES * 0.9, "frame messages for %d of %d frames" % (len(msgs), FRAMES))
+    units = sorted(set(str(m.get("gain-unit")) for m in msgs))
+    check(units == ["stated"], "the messages say the gain is a uvcvideo code in the stated unit (%s)"
+          % ",".join(units))
     after = vc.ctl_get(dev, ["auto_exposure", "exposure_time_absolute", "gain"])
     print("read back after EOS: %s" % after)
     check(after.get("auto_exposure") == 1, "the element switched auto exposure to manual")
