@@ -329,7 +329,17 @@ bool Engine::prepare_actuator() {
   ExposureGain now;
   controls_known_ = actuator_->read(&now);
   in_effect_ = AppliedControls{now, 0};
-  have_pending_ = false;
+  // The values read back are waited for like a command: they may have been set just
+  // now (prepare() switched the camera's own AE off, someone set them while the
+  // stream was off) and the first frames can still show earlier ones (nae-uvc-cam's
+  // first frame after a restart showed the previous run's setting).  Sources that
+  // report per frame end the wait on their first frame.
+  pending_ = in_effect_;
+  have_pending_ = controls_known_;
+  start_wait_ = have_pending_;
+  frames_since_command_ = 0;
+  pending_rt_ = live_running_time_now();
+  reassert_due_ = false;
   source_range_ = actuator_->range();
   apply_limits();
   return true;
@@ -515,7 +525,7 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
     if (planes.limited_range && !planes.rgb) watch_mean = limited_to_full_range(watch_mean);
   }
   bool known = false, settling = false;
-  const AppliedControls applied = attribute(frame->buffer, frame_rt, watch_mean, &known, &settling);
+  AppliedControls applied = attribute(frame->buffer, frame_rt, watch_mean, &known, &settling);
   const bool controlling = control && actuator_ && prepared_ && !degraded_ && controller_;
   // Holding: converged, and the hold command confirmed for this frame.
   const bool holding = controlling && controller_->state() == ControllerState::Converged &&
@@ -546,9 +556,14 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
   if (controlling) check_source_range();
   if (controlling && full && known && !settling) {
     watch_response(applied, r);
-    watch_gain_scale(applied, r);
+    // This frame too is in the measured unit from here on (the new search starts on it).
+    applied.value.gain_db *= watch_gain_scale(applied, r);
   }
-  if (controlling && !full) {
+  if (start_wait_ && !settling) start_wait_ = false;
+  if (controlling && start_wait_) {
+    // Until the values read back at the start show: no measurement for the search.
+    out.state = controller_->state();
+  } else if (controlling && !full) {
     // Summary-only frame of the hold: nothing new for the controller.
     out.state = controller_->state();
     out.evaluations = last_out_.evaluations;
@@ -740,26 +755,26 @@ const char* Engine::gain_unit_name() const {
   return gain_scale_done_ ? "measured" : "assumed";
 }
 
-void Engine::watch_gain_scale(const AppliedControls& applied, const MetricResult& r) {
+double Engine::watch_gain_scale(const AppliedControls& applied, const MetricResult& r) {
   // Frames attributed by capture time only (as watch_response), from a source whose
   // gain is a code of assumed size.
   if (gain_scale_done_ || !actuator_->gain_is_coded() || actuator_->gain_scale_stated() ||
       frame_had_meta_)
-    return;
+    return 1.0;
   if (upstream_live_ < 0) live_running_time_now();  // asks once; the first frames count too
-  if (upstream_live_ != 1) return;
+  if (upstream_live_ != 1) return 1.0;
   GST_LOG_OBJECT(owner_, "gain scale sample: %.0f us, %.3g dB, mean %.1f, clipped %.3f / %.3f",
                  applied.value.exposure_us, applied.value.gain_db, r.mean, r.low_clip_fraction,
                  r.high_clip_fraction);
   if (!gain_scale_.add(GainScaleSample{applied.value, r.mean, r.low_clip_fraction,
                                        r.high_clip_fraction}))
-    return;
+    return 1.0;
   gain_scale_done_ = true;
   const double k = gain_scale_.scale(), before = actuator_->gain_db_per_unit();
   GST_INFO_OBJECT(owner_, "gain scale measured from %zu settings: %.4g dB per code (assumed %.4g)",
                   gain_scale_.estimates().size(), k * before, before);
   // Within the measurement's own spread the assumption stands (a restart would cost more).
-  if (std::fabs(k - 1.0) <= gain_scale_.params().agreement) return;
+  if (std::fabs(k - 1.0) <= gain_scale_.params().agreement) return 1.0;
   actuator_->set_gain_db_per_unit(k * before);
   warn(fmt("the camera's gain codes measured from the frames at %.3g dB each, not the assumed "
            "%.3g (gain-db-per-unit unset): gains are in the measured unit from now on and the "
@@ -772,6 +787,7 @@ void Engine::watch_gain_scale(const AppliedControls& applied, const MetricResult
   response_.reset();
   source_range_ = actuator_->range();
   rebuild_controller();
+  return k;
 }
 
 void Engine::fill_status(Status* status) const {

@@ -174,6 +174,7 @@ class Engine {
   // frames captured before it (still in a queue upstream) do not count as settled.
   GstClockTime pending_rt_ = GST_CLOCK_TIME_NONE;
   bool reassert_due_ = false;  // set the pending command again on the next frame
+  bool start_wait_ = false;    // the pending "command" is the start's read-back values
   int upstream_live_ = -1;  // latency query answer: 1 live, 0 not, -1 not asked yet
   bool controls_known_ = false;
   bool frame_had_meta_ = false;  // the last attributed buffer carried NaeAppliedControlsMeta
@@ -187,7 +188,8 @@ class Engine {
   // stated it (Actuator::gain_is_coded); corrected once per camera.
   GainScaleWatch gain_scale_;
   bool gain_scale_done_ = false;
-  void watch_gain_scale(const AppliedControls& applied, const MetricResult& r);
+  // Returns the factor the gain's dB were rescaled by (1: unchanged).
+  double watch_gain_scale(const AppliedControls& applied, const MetricResult& r);
   // "db" (the source's own unit), "stated", "assumed" or "measured" (messages).
   const char* gain_unit_name() const;
   // Frames the camera takes to show a command, timed on big steps (sources that report

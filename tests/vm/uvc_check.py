@@ -46,6 +46,9 @@ GAIN_DB_PER_CODE = 0.1      # what nae-uvc-cam simulates, told to the element (g
 EXPOSURE_DEFAULT_CODE = 250
 GAIN_DEFAULT_CODE = 120
 FRAMES = 150
+# The second run (gain step not stated): its start (exposure, gain codes) and length.
+UNSTATED_START_CODES = (20, 120)
+UNSTATED_FRAMES = 90
 # The verdict: converged score >= best - TOLERANCE * (best - median) of the sweep.
 TOLERANCE = 0.10
 SWEEP = ["--sweep-exposures", "21", "--sweep-gains", "13", "--sweep-seeds", "2"]
@@ -167,7 +170,35 @@ def guest(out_dir):
         json.dump(results, f)
     print("guest: %d frames in %.1f s (%.1f fps through the element)"
           % (len(msgs), secs, len(msgs) / secs if secs > 0 else 0.0))
+    unstated_gain_step(dev, caps)
     return 1 if vc.failures else 0
+
+
+def unstated_gain_step(dev, caps):
+    """The same camera with its gain step left to the element: the assumed 0.1 dB per
+    code is what nae-uvc-cam renders, so uvcvideo's frames must confirm it (gain-unit
+    ends "measured", no warning: a step measured more than 15 % off would warn and be
+    used instead; docs/algorithm.md 4e).  Started at a high gain, 2 ms x code 120, as
+    a camera left there by its own AE would be; the ladder at the lowest gain then
+    brackets that brightness."""
+    subprocess.run(["v4l2-ctl", "-d", dev,
+                    "--set-ctrl=exposure_time_absolute=%d,gain=%d" % (UNSTATED_START_CODES)],
+                   check=False)
+    print("second run from %s" % vc.ctl_get(dev, ["auto_exposure", "exposure_time_absolute", "gain"]))
+    props = "mode=control interval=0 roi-height=%d" % (HEIGHT - STAMP_ROWS)
+    msgs, _events, warnings, errors, eos = vc.run_pipeline(dev, props, UNSTATED_FRAMES, caps=caps)
+    check(eos and not errors, "gain step unstated: pipeline ran to EOS without errors")
+    check(not warnings, "gain step unstated: no warnings (%s)" % "; ".join(warnings))
+    for m in msgs[:12]:  # the start: frames before the first command
+        print("  frame %s: %.0f us %.1f dB mean %.1f %s, gain %s" % (
+            m.get("frame"), m.get("exposure-time"), m.get("gain"), m.get("mean"),
+            "settling" if m.get("settling") else "settled", m.get("gain-unit")))
+    units = [str(m.get("gain-unit")) for m in msgs]
+    changes = [u for i, u in enumerate(units) if i == 0 or u != units[i - 1]]
+    check(changes == ["assumed", "measured"], "gain step unstated: the messages' gain-unit goes "
+          "from assumed to measured (%s, measured from message %s of %d)"
+          % (" -> ".join(changes), units.index("measured") if "measured" in units else "-",
+             len(units)))
 
 
 # ---------------------------------------------------------------- host side
