@@ -419,6 +419,64 @@ TEST_F(Actuators, LiveTimestampsKeepQueuedFramesFromBeingAttributedToANewCommand
 // on: the scored frames show the settings they are attributed to.  Without the
 // measurement the search, fed frames of earlier settings, wanders into clipping
 // (3 frames left to judge here) and the test fails.
+// The element takes over a camera whose exposure someone else has just changed (its
+// own AE, `v4l2-ctl`): frames still show the old setting for the camera's delay while
+// the read-back already says the new one.  Here camsimsrc streams at 20 ms for 10
+// frames that never reach the element; the 10th sets 2 ms, and the element's first
+// frame is the next, still at 20 ms (control-delay 2).  No frame of the old setting may
+// be scored as the start (the uvcvideo VM test's second run measured a wrong gain step
+// from one): every frame attributed to the start values and not marked settling shows
+// what 2 ms shows (a camera started at 2 ms, analysed only).
+struct TakeOver {
+  GstElement* cam;
+  int dropped = 0;
+};
+
+GstPadProbeReturn drop_until_changed(GstPad*, GstPadProbeInfo*, gpointer data) {
+  auto* t = static_cast<TakeOver*>(data);
+  if (t->dropped >= 10) return GST_PAD_PROBE_OK;
+  if (++t->dropped == 10) g_object_set(t->cam, "exposure-time", 2000.0, nullptr);
+  return GST_PAD_PROBE_DROP;
+}
+
+TEST_F(Actuators, FramesOfTheSettingBeforeTheTakeOverAreNotScoredAsTheStart) {
+  if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
+  const char* caps = " ! video/x-raw,format=GRAY8,width=160,height=120,framerate=30/1 ! ";
+  Collected ref;
+  ASSERT_TRUE(nae_test::run_description(
+      std::string("camsimsrc is-live=true num-buffers=3 exposure-time=2000 gain=0") + caps +
+          "noiseawareae mode=analyze interval=0 ! fakesink sync=false",
+      &ref));
+  double at_2ms = 0.0;
+  ASSERT_FALSE(ref.named("noiseawareae").empty());
+  ASSERT_TRUE(nae_test::has_double(ref.named("noiseawareae").front(), "mean", &at_2ms));
+
+  parse((std::string("camsimsrc name=cam is-live=true applied-meta=false control-delay=2 "
+                     "num-buffers=50 exposure-time=20000 gain=0") + caps +
+         "noiseawareae name=ae interval=0 ! fakesink sync=false").c_str());
+  TakeOver take{by_name("cam")};
+  GstPad* pad = gst_element_get_static_pad(take.cam, "src");
+  gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, drop_until_changed, &take, nullptr);
+  gst_object_unref(pad);
+  Collected c;
+  const bool eos = nae_test::run_to_eos(pipeline_, &c, 30.0);
+  gst_object_unref(take.cam);
+  ASSERT_TRUE(eos);
+  int scored = 0;
+  for (const GstStructure* s : c.named("noiseawareae")) {
+    guint64 id = 1, frame = 0;
+    gboolean settling = TRUE;
+    double mean = 0.0;
+    if (!nae_test::has_uint64(s, "command-id", &id) || id != 0) continue;
+    gst_structure_get_boolean(s, "settling", &settling);
+    if (settling || !nae_test::has_double(s, "mean", &mean)) continue;
+    ++scored;
+    nae_test::has_uint64(s, "frame", &frame);
+    EXPECT_NEAR(mean, at_2ms, 0.03 * at_2ms) << "frame " << frame << " was scored as the 2 ms start";
+  }
+  EXPECT_GT(scored, 0) << "no frame was scored as the start";
+}
+
 TEST_F(Actuators, ACameraSlowerThanSettleFramesIsMeasuredFromTheImage) {
   if (!have_camsimsrc()) GTEST_SKIP() << "camsimsrc not in this build of the plugin";
   parse("camsimsrc is-live=true applied-meta=false response=linear control-delay=6 "
