@@ -15,7 +15,8 @@ bool GainScaleWatchParams::valid() const {
          std::isfinite(agreement) && agreement > 0.0 && history >= 3;
 }
 
-GainScaleWatch::GainScaleWatch(const GainScaleWatchParams& params) : p_(params) {}
+GainScaleWatch::GainScaleWatch(const GainScaleWatchParams& params)
+    : p_(params.valid() ? params : GainScaleWatchParams{}) {}
 
 void GainScaleWatch::reset() {
   settings_.clear();

@@ -127,6 +127,21 @@ TEST(GainScaleWatch, EstimatesThatDisagreeAreNotTakenForTheScale) {
   EXPECT_FALSE(w.known());
 }
 
+TEST(GainScaleWatch, ASettingWhoseFramesDisagreeTakesNoPart) {
+  Camera cam;
+  cam.true_db_per_assumed_db = 2.0;
+  GainScaleWatch w;
+  // The high-gain settings' second frames are 10 % brighter (still in transition).
+  for (const ExposureGain& at : {ExposureGain{600, 12.0}, ExposureGain{1000, 9.0}}) {
+    const double m = cam.mean(at);
+    w.add(GainScaleSample{at, m, 0.0, 0.0});
+    w.add(GainScaleSample{at, 1.1 * m, 0.0, 0.0});
+  }
+  feed(&w, &cam, {{1000, 0.0}, {2000, 0.0}, {4000, 0.0}, {8000, 0.0}, {16000, 0.0}});
+  EXPECT_FALSE(w.known());
+  EXPECT_TRUE(w.estimates().empty());
+}
+
 TEST(GainScaleWatch, WideBracketsAreNotInterpolated) {
   Camera cam;
   cam.true_db_per_assumed_db = 2.0;
@@ -153,6 +168,8 @@ TEST(GainScaleWatch, DefaultParamsAreValid) {
   GainScaleWatchParams p;
   p.min_mean = 250.0;
   EXPECT_FALSE(p.valid());
+  // Invalid parameters are replaced by the defaults.
+  EXPECT_DOUBLE_EQ(GainScaleWatch(p).params().min_mean, GainScaleWatchParams{}.min_mean);
 }
 
 }  // namespace
