@@ -67,14 +67,15 @@ PropertiesActuator::PropertiesActuator(GstElement* source, const ActuatorConfig&
 
 PropertiesActuator::~PropertiesActuator() { gst_object_unref(source_); }
 
+double PropertiesActuator::gain_code_minimum() const {
+  double lo = 0.0, hi = 0.0;
+  return numeric_range(gain_, &lo, &hi) ? lo : 0.0;
+}
+
 double PropertiesActuator::gain_to_db(double value) const {
   switch (config_.gain_property_unit) {
     case GainUnit::Linear: return linear_to_db(std::max(value, 1e-6));
-    case GainUnit::Code: {
-      double lo = 0.0, hi = 0.0;
-      if (!numeric_range(gain_, &lo, &hi)) lo = 0.0;
-      return (value - lo) * config_.gain_db_per_unit;
-    }
+    case GainUnit::Code: return (value - gain_code_minimum()) * config_.gain_db_per_unit;
     case GainUnit::Decibel: break;
   }
   return value;
@@ -83,11 +84,8 @@ double PropertiesActuator::gain_to_db(double value) const {
 double PropertiesActuator::db_to_gain(double db) const {
   switch (config_.gain_property_unit) {
     case GainUnit::Linear: return db_to_linear(db);
-    case GainUnit::Code: {
-      double lo = 0.0, hi = 0.0;
-      if (!numeric_range(gain_, &lo, &hi)) lo = 0.0;
-      return lo + (config_.gain_db_per_unit > 0.0 ? db / config_.gain_db_per_unit : 0.0);
-    }
+    case GainUnit::Code:
+      return gain_code_minimum() + (config_.gain_db_per_unit > 0.0 ? db / config_.gain_db_per_unit : 0.0);
     case GainUnit::Decibel: break;
   }
   return db;

@@ -33,7 +33,9 @@ class PropertiesActuator : public Actuator {
  private:
   PropertiesActuator(GstElement* source, const ActuatorConfig& config, GParamSpec* exposure,
                      GParamSpec* gain);
-  // The gain property's value <-> dB, in gain-property-unit.
+  // The gain property's value <-> dB, in gain-property-unit; Code counts from the
+  // property's minimum.
+  double gain_code_minimum() const;
   double gain_to_db(double value) const;
   double db_to_gain(double db) const;
 

@@ -227,11 +227,7 @@ void Engine::classify_source(GstElement* /*self*/, GstPad* sinkpad) {
 // answer (else, e.g. before linking, try again on the first frame).
 void Engine::resolve_actuator(bool final) {
   actuator_.reset();
-  response_.reset();  // ceilings, delays and the gain scale belong to one camera
-  delay_.reset();
-  gain_scale_.reset();
-  gain_scale_done_ = false;
-  learned_settle_ = 0;
+  forget_camera();
   release_source();
   prepared_ = degraded_ = false;
   std::string path;
@@ -260,6 +256,13 @@ void Engine::resolve_actuator(bool final) {
   source_ = source;  // keeps the reference: compared on the next STREAM_START
 }
 
+void Engine::forget_camera() {
+  response_.reset();  // ceilings, delays and the gain scale belong to one camera
+  delay_.reset();
+  gain_scale_.reset();
+  learned_settle_ = 0;
+}
+
 void Engine::rebind_if_source_changed() {
   std::string path;
   GstElement* now = s_.camera.empty() ? find_upstream_source(sinkpad_, &path)
@@ -279,9 +282,6 @@ void Engine::rebind_if_source_changed() {
   have_pending_ = false;
   controls_known_ = false;
   upstream_live_ = -1;
-  response_.reset();
-  gain_scale_.reset();
-  gain_scale_done_ = false;
   forget_exact_tags();
   in_effect_ = AppliedControls{};
   if (controller_) controller_->reset();
@@ -333,10 +333,10 @@ bool Engine::prepare_actuator() {
   // now (prepare() switched the camera's own AE off, someone set them while the
   // stream was off) and the first frames can still show earlier ones (nae-uvc-cam's
   // first frame after a restart showed the previous run's setting).  Sources that
-  // report per frame end the wait on their first frame.
+  // report per frame end the wait on their first frame.  Id 0 marks it: process()
+  // gives the search no frame while it settles.
   pending_ = in_effect_;
   have_pending_ = controls_known_;
-  start_wait_ = have_pending_;
   frames_since_command_ = 0;
   pending_rt_ = live_running_time_now();
   reassert_due_ = false;
@@ -360,11 +360,7 @@ void Engine::before_source_start() {
 
 void Engine::stop() {
   upstream_live_ = -1;
-  response_.reset();
-  delay_.reset();
-  gain_scale_.reset();
-  gain_scale_done_ = false;
-  learned_settle_ = 0;
+  forget_camera();
   pending_rt_ = GST_CLOCK_TIME_NONE;
   actuator_.reset();
   release_source();
@@ -559,8 +555,7 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
     // This frame too is in the measured unit from here on (the new search starts on it).
     applied.value.gain_db *= watch_gain_scale(applied, r);
   }
-  if (start_wait_ && !settling) start_wait_ = false;
-  if (controlling && start_wait_) {
+  if (controlling && settling && pending_.command_id == 0) {
     // Until the values read back at the start show: no measurement for the search.
     out.state = controller_->state();
   } else if (controlling && !full) {
@@ -752,13 +747,13 @@ void Engine::watch_response(const AppliedControls& applied, const MetricResult& 
 const char* Engine::gain_unit_name() const {
   if (!actuator_ || degraded_ || !actuator_->gain_is_coded()) return "db";
   if (actuator_->gain_scale_stated()) return "stated";
-  return gain_scale_done_ ? "measured" : "assumed";
+  return gain_scale_.known() ? "measured" : "assumed";
 }
 
 double Engine::watch_gain_scale(const AppliedControls& applied, const MetricResult& r) {
   // Frames attributed by capture time only (as watch_response), from a source whose
   // gain is a code of assumed size.
-  if (gain_scale_done_ || !actuator_->gain_is_coded() || actuator_->gain_scale_stated() ||
+  if (gain_scale_.known() || !actuator_->gain_is_coded() || actuator_->gain_scale_stated() ||
       frame_had_meta_)
     return 1.0;
   if (upstream_live_ < 0) live_running_time_now();  // asks once; the first frames count too
@@ -769,8 +764,9 @@ double Engine::watch_gain_scale(const AppliedControls& applied, const MetricResu
   if (!gain_scale_.add(GainScaleSample{applied.value, r.mean, r.low_clip_fraction,
                                        r.high_clip_fraction}))
     return 1.0;
-  gain_scale_done_ = true;
-  const double k = gain_scale_.scale(), before = actuator_->gain_db_per_unit();
+  const double before = actuator_->gain_db_per_unit();
+  // Within the property's range, so that stating the value warned about works.
+  const double k = std::clamp(gain_scale_.scale() * before, 1e-4, 100.0) / before;
   GST_INFO_OBJECT(owner_, "gain scale measured from %zu settings: %.4g dB per code (assumed %.4g)",
                   gain_scale_.estimates().size(), k * before, before);
   // Within the measurement's own spread the assumption stands (a restart would cost more).

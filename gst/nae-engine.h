@@ -174,7 +174,6 @@ class Engine {
   // frames captured before it (still in a queue upstream) do not count as settled.
   GstClockTime pending_rt_ = GST_CLOCK_TIME_NONE;
   bool reassert_due_ = false;  // set the pending command again on the next frame
-  bool start_wait_ = false;    // the pending "command" is the start's read-back values
   int upstream_live_ = -1;  // latency query answer: 1 live, 0 not, -1 not asked yet
   bool controls_known_ = false;
   bool frame_had_meta_ = false;  // the last attributed buffer carried NaeAppliedControlsMeta
@@ -184,10 +183,11 @@ class Engine {
   ResponseWatch response_;
   // Feeds one settled, fully measured frame to response_; narrows the box when it learns.
   void watch_response(const AppliedControls& applied, const MetricResult& r);
+  // Forgets what was learned about the camera (a new source, or stopped).
+  void forget_camera();
   // The dB of a unitless gain code, checked against the frames while the user has not
   // stated it (Actuator::gain_is_coded); corrected once per camera.
   GainScaleWatch gain_scale_;
-  bool gain_scale_done_ = false;
   // Returns the factor the gain's dB were rescaled by (1: unchanged).
   double watch_gain_scale(const AppliedControls& applied, const MetricResult& r);
   // "db" (the source's own unit), "stated", "assumed" or "measured" (messages).
