@@ -81,7 +81,7 @@ LoopSummary run_closed_loop(CameraSimulator& sim, QualityMetric& metric,
 }
 
 SweepPoint score_point(const CameraSimulator& sim, QualityMetric& metric, const ExposureGain& value,
-                       unsigned seeds, PixelFormat format) {
+                       unsigned seeds, PixelFormat format, unsigned first_seed) {
   const int bpp = bytes_per_pixel(format);
   const std::ptrdiff_t stride = static_cast<std::ptrdiff_t>(sim.width()) * bpp;
   std::vector<std::uint8_t> buffer(static_cast<std::size_t>(stride) * static_cast<std::size_t>(sim.height()));
@@ -89,7 +89,7 @@ SweepPoint score_point(const CameraSimulator& sim, QualityMetric& metric, const 
   p.value = sim.clamp(value);
   p.valid = true;
   const unsigned n = std::max(1u, seeds);
-  for (unsigned s = 0; s < n; ++s) {
+  for (unsigned s = first_seed; s < first_seed + n; ++s) {
     sim.render(p.value, mix_seed(sim.params().seed ^ 0xabcdefULL, s), buffer.data(), stride, format);
     const MetricResult r = evaluate_frame(metric, buffer.data(), sim.width(), sim.height(), stride, format);
     p.score += r.score;
@@ -136,6 +136,24 @@ SweepResult sweep_surface(const CameraSimulator& sim, QualityMetric& metric, con
     first = false;
   }
   return result;
+}
+
+SweepPoint rescore_best(const CameraSimulator& sim, QualityMetric& metric, const SweepResult& sweep,
+                        unsigned candidates, unsigned seeds, PixelFormat format) {
+  std::vector<const SweepPoint*> ranked;
+  for (const SweepPoint& p : sweep.points)
+    if (p.valid) ranked.push_back(&p);
+  if (ranked.empty())
+    for (const SweepPoint& p : sweep.points) ranked.push_back(&p);
+  const std::size_t k = std::min<std::size_t>(std::max(1u, candidates), ranked.size());
+  std::partial_sort(ranked.begin(), ranked.begin() + static_cast<std::ptrdiff_t>(k), ranked.end(),
+                    [](const SweepPoint* a, const SweepPoint* b) { return a->score > b->score; });
+  SweepPoint best;
+  for (std::size_t i = 0; i < k; ++i) {
+    const SweepPoint p = score_point(sim, metric, ranked[i]->value, seeds, format, rescore_first_seed);
+    if (i == 0 || p.score > best.score) best = p;
+  }
+  return best;
 }
 
 }  // namespace nae::sim

@@ -80,8 +80,18 @@ struct SweepResult {
 SweepResult sweep_surface(const CameraSimulator& sim, QualityMetric& metric, const SweepGrid& grid,
                           PixelFormat format = PixelFormat::GRAY8);
 
-// Score of one point averaged over `seeds` noise seeds, as sweep_surface() computes it.
+// Score of one point averaged over `seeds` noise seeds, as sweep_surface() computes it
+// (noise seeds first_seed .. first_seed + seeds - 1; the sweep uses 0 ..).
 SweepPoint score_point(const CameraSimulator& sim, QualityMetric& metric, const ExposureGain& value,
-                       unsigned seeds, PixelFormat format = PixelFormat::GRAY8);
+                       unsigned seeds, PixelFormat format = PixelFormat::GRAY8, unsigned first_seed = 0);
+
+// The sweep's best point is the largest of many noisy means, so its score is biased upwards
+// (the winner's curse): at 160x120 by several percent of the range.  This re-scores the
+// `candidates` valid points with the highest sweep scores on `seeds` noise seeds that the
+// sweep did not use (from rescore_first_seed) and returns the best of them as re-scored.
+// A held setting compared with it must be scored on the same seeds.
+constexpr unsigned rescore_first_seed = 1000;
+SweepPoint rescore_best(const CameraSimulator& sim, QualityMetric& metric, const SweepResult& sweep,
+                        unsigned candidates, unsigned seeds, PixelFormat format = PixelFormat::GRAY8);
 
 }  // namespace nae::sim

@@ -63,6 +63,7 @@ struct Options {
   std::vector<std::string> bench_controllers;
   bool bench_issue_starts = false;
   unsigned bench_parity = 0;
+  unsigned bench_rescore_seeds = 24;
   SensorParams sensor;           // IMX174-like defaults; black level and response by flag
 };
 
@@ -101,7 +102,9 @@ void usage(std::FILE* out) {
       "  --bench-starts N        random starts per scene (2); --bench-file FILE adds a photo\n"
       "  --bench-controllers A,B run several controllers on the same scenes and starts\n"
       "  --bench-issue-starts    add issue 15's starts (200us/0dB 1ms/24dB 60ms/0dB 5ms/12dB)\n"
-      "  --bench-parity odd|even procedural scenes with odd (development) or even (held-out) seeds\n",
+      "  --bench-parity odd|even procedural scenes with odd (development) or even (held-out) seeds\n"
+      "  --bench-rescore-seeds N also measure gaps against the sweep's top 8 points re-scored on\n"
+      "                          N unused noise seeds (24; 0: off), see docs/benchmarks.md\n",
       out);
 }
 
@@ -223,6 +226,7 @@ bool parse(int argc, char** argv, Options* o) {
     else if (a == "--bench-file") o->bench_files.push_back(v);
     else if (a == "--bench-controllers") o->bench_controllers = split_list(v);
     else if (a == "--bench-parity") ok = parse_parity(v, &o->bench_parity);
+    else if (a == "--bench-rescore-seeds") uns(&o->bench_rescore_seeds);
     else {
       std::fprintf(stderr, "nae-sim: unknown option %s\n", a.c_str());
       return false;
@@ -306,6 +310,7 @@ int main(int argc, char** argv) {
     b.controllers = o.bench_controllers;
     if (o.bench_issue_starts) b.fixed_starts = tools::issue15_starts();
     b.parity = o.bench_parity;
+    b.rescore_seeds = o.bench_rescore_seeds;
     b.seed = o.seed;
     b.quiet = o.quiet;
     b.nm.settle_frames = o.settle;

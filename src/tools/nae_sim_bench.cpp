@@ -35,15 +35,19 @@ struct RunFigures {
   nae::sim::SweepPoint held;
   double gap_range = 0.0;   // (best - held) / (max - min) of the sweep
   double gap_median = 0.0;  // (best - held) / (best - median of valid points)
+  nae::sim::SweepPoint held_rescored;
+  double gap_range_rescored = 0.0;   // the same against the re-scored best (rescore_best)
+  double gap_median_rescored = 0.0;
   double converged_mean = 0.0;
   double max_mean_ratio = 1.0;  // over frames 10.. of frame mean / converged mean
   double min_mean_ratio = 1.0;
 };
 
 struct Tally {
-  std::vector<double> frames, gaps_range, gaps_median, step_ns;
+  std::vector<double> frames, gaps_range, gaps_median, gaps_range_rescored, gaps_median_rescored, step_ns;
   double max_ratio = 1.0, min_ratio = 1.0;
   unsigned runs = 0, converged = 0, stale = 0, within_gaps = 0, within_flash = 0, moved_after = 0;
+  unsigned within_gaps_rescored = 0;
 };
 
 double median_valid_score(const nae::sim::SweepResult& truth) {
@@ -53,8 +57,19 @@ double median_valid_score(const nae::sim::SweepResult& truth) {
   return v.empty() ? truth.min_score : percentile(v, 0.5);
 }
 
+// The sweep's figures of one scene: the truth the runs are measured against.
+struct Truth {
+  nae::sim::SweepResult sweep;
+  double median = 0.0;              // of valid points
+  nae::sim::SweepPoint rescored;    // rescore_best(); unset when rescore_seeds is 0
+};
+
+bool within_goal(double gap_range, double gap_median) { return gap_range <= 0.02 && gap_median <= 0.10; }
+
+double worst(const std::vector<double>& v) { return v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()); }
+
 RunFigures run_one(nae::sim::CameraSimulator& sim, QualityMetric& metric, ExposureController& ctrl, unsigned frames,
-                   const nae::sim::CameraSimulator& probe, const nae::sim::SweepResult& truth, double median) {
+                   const nae::sim::CameraSimulator& probe, const Truth& t, const BenchOptions& o) {
   using namespace nae::sim;
   RunFigures f;
   std::vector<double> means;
@@ -62,9 +77,17 @@ RunFigures run_one(nae::sim::CameraSimulator& sim, QualityMetric& metric, Exposu
   lo.frames = frames;
   lo.on_frame = [&means](const LoopFrame& fr) { means.push_back(fr.metric.mean); };
   f.loop = run_closed_loop(sim, metric, ctrl, lo);
+  const SweepResult& truth = t.sweep;
   f.held = score_point(probe, metric, f.loop.final_value, SweepGrid{}.seeds);
   f.gap_range = (truth.best.score - f.held.score) / std::max(1e-9, truth.max_score - truth.min_score);
-  f.gap_median = (truth.best.score - f.held.score) / std::max(1e-9, truth.best.score - median);
+  f.gap_median = (truth.best.score - f.held.score) / std::max(1e-9, truth.best.score - t.median);
+  if (o.rescore_seeds > 0) {
+    const double best = t.rescored.score;
+    f.held_rescored = score_point(probe, metric, f.loop.final_value, o.rescore_seeds, PixelFormat::GRAY8,
+                                  rescore_first_seed);
+    f.gap_range_rescored = (best - f.held_rescored.score) / std::max(1e-9, best - truth.min_score);
+    f.gap_median_rescored = (best - f.held_rescored.score) / std::max(1e-9, best - t.median);
+  }
   const std::size_t tail = std::min<std::size_t>(10, means.size());
   double sum = 0.0;
   for (std::size_t i = means.size() - tail; i < means.size(); ++i) sum += means[i];
@@ -78,21 +101,28 @@ RunFigures run_one(nae::sim::CameraSimulator& sim, QualityMetric& metric, Exposu
 }
 
 void print_summary(const std::string& name, const Tally& t, const BenchOptions& o) {
-  const double worst_frames = t.frames.empty() ? 0.0 : *std::max_element(t.frames.begin(), t.frames.end());
-  const double worst_gap = t.gaps_range.empty() ? 0.0 : *std::max_element(t.gaps_range.begin(), t.gaps_range.end());
-  const double worst_gap_m =
-      t.gaps_median.empty() ? 0.0 : *std::max_element(t.gaps_median.begin(), t.gaps_median.end());
+  const double worst_frames = worst(t.frames);
+  const double worst_gap = worst(t.gaps_range);
+  const double worst_gap_m = worst(t.gaps_median);
   std::printf("{\"bench\":true,\"controller\":\"%s\",\"runs\":%u,\"converged\":%u,\"delay\":%u,"
               "\"frames_median\":%s,\"frames_p90\":%s,\"frames_worst\":%s,\"gap_median\":%s,\"gap_worst\":%s,"
               "\"gap_vs_median_median\":%s,\"gap_vs_median_worst\":%s,\"within_both_gaps\":%u,"
               "\"mean_ratio_max\":%s,\"mean_ratio_min\":%s,\"within_flash_band\":%u,\"moved_after_converged\":%u,"
-              "\"stale_frames_used\":%u,\"step_ns_median\":%s,\"width\":%d,\"height\":%d}\n",
+              "\"stale_frames_used\":%u,\"step_ns_median\":%s,\"width\":%d,\"height\":%d",
               name.c_str(), t.runs, t.converged, o.delay, num(percentile(t.frames, 0.5)).c_str(),
               num(percentile(t.frames, 0.9)).c_str(), num(worst_frames).c_str(),
               num(percentile(t.gaps_range, 0.5)).c_str(), num(worst_gap).c_str(),
               num(percentile(t.gaps_median, 0.5)).c_str(), num(worst_gap_m).c_str(), t.within_gaps,
               num(t.max_ratio).c_str(), num(t.min_ratio).c_str(), t.within_flash, t.moved_after, t.stale,
               num(percentile(t.step_ns, 0.5)).c_str(), o.width, o.height);
+  if (o.rescore_seeds > 0)
+    std::printf(",\"rescore_seeds\":%u,\"gap_median_rescored\":%s,\"gap_worst_rescored\":%s,"
+                "\"gap_vs_median_median_rescored\":%s,\"gap_vs_median_worst_rescored\":%s,"
+                "\"within_both_gaps_rescored\":%u",
+                o.rescore_seeds, num(percentile(t.gaps_range_rescored, 0.5)).c_str(),
+                num(worst(t.gaps_range_rescored)).c_str(), num(percentile(t.gaps_median_rescored, 0.5)).c_str(),
+                num(worst(t.gaps_median_rescored)).c_str(), t.within_gaps_rescored);
+  std::printf("}\n");
 }
 
 }  // namespace
@@ -151,8 +181,11 @@ int run_bench(const BenchOptions& o) {
     sp.seed = spec.seed;
     const Scene scene = loaded.scene;
     const CameraSimulator probe(scene, sp);
-    const SweepResult truth = sweep_surface(probe, metric, SweepGrid{});
-    const double median = median_valid_score(truth);
+    Truth truth;
+    truth.sweep = sweep_surface(probe, metric, SweepGrid{});
+    truth.median = median_valid_score(truth.sweep);
+    if (o.rescore_seeds > 0)
+      truth.rescored = rescore_best(probe, metric, truth.sweep, o.rescore_candidates, o.rescore_seeds);
     std::vector<ExposureGain> starts = o.fixed_starts;
     for (unsigned s = 0; s < o.starts; ++s) {
       // Random start over the whole box, log-uniform exposure.
@@ -167,7 +200,7 @@ int run_bench(const BenchOptions& o) {
       for (std::size_t c = 0; c < controllers.size(); ++c) {
         CameraSimulator sim(scene, sp);
         auto ctrl = make_controller(controllers[c], limits, o.nm);
-        const RunFigures f = run_one(sim, metric, *ctrl, o.frames, probe, truth, median);
+        const RunFigures f = run_one(sim, metric, *ctrl, o.frames, probe, truth, o);
         const LoopSummary& r = f.loop;
         Tally& t = tallies[c];
         ++t.runs;
@@ -177,7 +210,10 @@ int run_bench(const BenchOptions& o) {
         }
         t.gaps_range.push_back(f.gap_range);
         t.gaps_median.push_back(f.gap_median);
-        if (f.gap_range <= 0.02 && f.gap_median <= 0.10) ++t.within_gaps;
+        if (within_goal(f.gap_range, f.gap_median)) ++t.within_gaps;
+        t.gaps_range_rescored.push_back(f.gap_range_rescored);
+        t.gaps_median_rescored.push_back(f.gap_median_rescored);
+        if (o.rescore_seeds > 0 && within_goal(f.gap_range_rescored, f.gap_median_rescored)) ++t.within_gaps_rescored;
         if (f.max_mean_ratio <= 1.6 && f.min_mean_ratio >= 0.6) ++t.within_flash;
         if (r.commands_after_converged > 0 || r.restarts > 0) ++t.moved_after;
         t.max_ratio = std::max(t.max_ratio, f.max_mean_ratio);
@@ -189,16 +225,23 @@ int run_bench(const BenchOptions& o) {
                     "\"start_gain_db\":%s,\"converged\":%s,\"frames_to_converge\":%ld,\"exposure_us\":%s,"
                     "\"gain_db\":%s,\"score\":%s,\"best_exposure_us\":%s,\"best_gain_db\":%s,\"best_score\":%s,"
                     "\"gap\":%s,\"gap_vs_median\":%s,\"converged_mean\":%s,\"mean_ratio_max\":%s,"
-                    "\"mean_ratio_min\":%s,\"restarts\":%u,\"commands_after_converged\":%u,\"stale_frames_used\":%u}\n",
+                    "\"mean_ratio_min\":%s,\"restarts\":%u,\"commands_after_converged\":%u,\"stale_frames_used\":%u",
                     controllers[c].c_str(), spec.file.empty() ? "procedural" : spec.file.c_str(),
                     static_cast<unsigned long long>(spec.seed), num(spec.brightness).c_str(),
                     num(sp.initial.exposure_us).c_str(), num(sp.initial.gain_db).c_str(),
                     r.converged ? "true" : "false", r.frames_to_converge, num(r.final_value.exposure_us).c_str(),
                     num(r.final_value.gain_db).c_str(), num(f.held.score).c_str(),
-                    num(truth.best.value.exposure_us).c_str(), num(truth.best.value.gain_db).c_str(),
-                    num(truth.best.score).c_str(), num(f.gap_range).c_str(), num(f.gap_median).c_str(),
+                    num(truth.sweep.best.value.exposure_us).c_str(), num(truth.sweep.best.value.gain_db).c_str(),
+                    num(truth.sweep.best.score).c_str(), num(f.gap_range).c_str(), num(f.gap_median).c_str(),
                     num(f.converged_mean).c_str(), num(f.max_mean_ratio).c_str(), num(f.min_mean_ratio).c_str(),
                     r.restarts, r.commands_after_converged, r.stale_used);
+        if (o.rescore_seeds > 0)
+          std::printf(",\"score_rescored\":%s,\"best_rescored_exposure_us\":%s,\"best_rescored_gain_db\":%s,"
+                      "\"best_score_rescored\":%s,\"gap_rescored\":%s,\"gap_vs_median_rescored\":%s",
+                      num(f.held_rescored.score).c_str(), num(truth.rescored.value.exposure_us).c_str(),
+                      num(truth.rescored.value.gain_db).c_str(), num(truth.rescored.score).c_str(),
+                      num(f.gap_range_rescored).c_str(), num(f.gap_median_rescored).c_str());
+        std::printf("}\n");
         std::fflush(stdout);
       }
     }

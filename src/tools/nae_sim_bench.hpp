@@ -33,6 +33,11 @@ struct BenchOptions {
   std::uint64_t seed = 1;
   bool quiet = false;             // summary only
   NelderMeadParams nm;
+  // Second yardstick (0 seeds: off): the sweep's top `rescore_candidates` points and every
+  // held setting re-scored on `rescore_seeds` noise seeds the sweep did not use
+  // (nae::sim::rescore_best), which removes the sweep best's winner's-curse bias.
+  unsigned rescore_candidates = 8;
+  unsigned rescore_seeds = 24;
 };
 
 // The issue-15 starts (see BenchOptions::fixed_starts).
@@ -41,7 +46,8 @@ std::vector<ExposureGain> issue15_starts();
 // Prints one JSON line per run and a summary line per controller; returns the exit code.
 // Per run: frames to converge, held setting, the gap as a fraction of the swept score range
 // and of (swept best - swept median of valid points), and the extreme ratios of a frame
-// mean to the converged mean (mean of the run's last 10 frames) from frame 10 on.
+// mean to the converged mean (mean of the run's last 10 frames) from frame 10 on; with
+// rescore_seeds, both gaps again against the re-scored best (fields *_rescored).
 int run_bench(const BenchOptions& options);
 
 }  // namespace nae::tools

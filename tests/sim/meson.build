@@ -1,7 +1,7 @@
 # tests of sim
 # test_scene_load reads image files: OpenCV builds only.
 sim_test_exe = executable('test_sim',
-  'test_camera_simulator.cpp', have_opencv ? ['test_scene_load.cpp'] : [],
+  'test_camera_simulator.cpp', 'test_evaluation.cpp', have_opencv ? ['test_scene_load.cpp'] : [],
   dependencies: [nae_sim_dep, gtest_dep])
 test('sim', sim_test_exe, protocol: 'gtest', suite: 'sim', timeout: 120)
 
@@ -26,5 +26,14 @@ if have_opencv_features
 
   # nae-task-eval (issue 8): one small case, sweep and closed-loop mode, bad input.
   test('task_eval', find_program('python3'), args: [files('task_eval_test.py'), nae_task_eval_exe],
+    suite: 'sim', timeout: 300)
+endif
+
+# Issue 15's bench (nae-sim --bench) with the re-scored yardstick, and the script that
+# turns its output into docs/benchmarks.md's tables.  Native trees only: the script
+# starts nae-sim itself, without the cross file's exe_wrapper.
+if not meson.is_cross_build()
+  test('sim_bench', find_program('python3'),
+    args: [files('sim_bench_test.py'), nae_sim_exe, files('../../scripts/bench-table.py')],
     suite: 'sim', timeout: 300)
 endif

@@ -1,0 +1,86 @@
+#!/usr/bin/env python3
+"""nae-sim --bench (issue 15's bench) and scripts/bench-table.py on one small case.
+
+usage: sim_bench_test.py NAE_SIM BENCH_TABLE
+
+Checks the per-run and summary fields, that the re-scored yardstick is there when asked
+for and absent with --bench-rescore-seeds 0, that its counts agree with the per-run gaps,
+and that the table script counts the same runs the bench printed.
+"""
+import json
+import math
+import subprocess
+import sys
+
+failures = []
+
+
+def check(cond, what):
+    if not cond:
+        failures.append(what)
+        print("FAIL:", what)
+
+
+def bench(nae_sim, *extra):
+    args = [nae_sim, "--bench", "2", "--bench-starts", "1", "--bench-issue-starts", "--width", "64",
+            "--height", "48", "--frames", "60", "--bench-controllers", "ladder,mean", *extra]
+    out = subprocess.run(args, capture_output=True, text=True, timeout=240)
+    check(out.returncode == 0, f"nae-sim exit {out.returncode}: {out.stderr.strip()}")
+    lines = [json.loads(l) for l in out.stdout.splitlines() if l.startswith("{")]
+    return out.stdout, [d for d in lines if not d.get("bench")], [d for d in lines if d.get("bench")]
+
+
+def finite_numbers(d):
+    return all(math.isfinite(v) for v in d.values() if isinstance(v, (int, float)) and not isinstance(v, bool))
+
+
+def main():
+    nae_sim, table = sys.argv[1], sys.argv[2]
+    text, runs, summaries = bench(nae_sim, "--bench-rescore-seeds", "4")
+    # 2 procedural scenes x (4 issue starts + 1 random) x 2 controllers.
+    check(len(runs) == 20, f"20 runs expected, got {len(runs)}")
+    check([s["controller"] for s in summaries] == ["ladder", "mean"], "one summary per controller")
+    for r in runs:
+        check(finite_numbers(r), f"non-finite number in {r}")
+        for key in ("gap_rescored", "gap_vs_median_rescored", "best_score_rescored", "score_rescored"):
+            check(key in r, f"{key} missing from a run")
+        # The held setting is scored on the re-scoring seeds too: a gap of the same sign
+        # structure, never a copy of the 3-seed one.
+        check(r.get("score_rescored") != r["score"], "held score re-scored on the same seeds")
+    for s in summaries:
+        rs = [r for r in runs if r["controller"] == s["controller"]]
+        within = sum(1 for r in rs if r["gap_rescored"] <= 0.02 and r["gap_vs_median_rescored"] <= 0.10)
+        check(s.get("within_both_gaps_rescored") == within,
+              f'{s["controller"]}: within_both_gaps_rescored {s.get("within_both_gaps_rescored")} != {within}')
+        check(s["rescore_seeds"] == 4, "rescore_seeds echoed")
+        check(finite_numbers(s), f"non-finite number in {s}")
+
+    _, plain_runs, plain_summaries = bench(nae_sim, "--bench-rescore-seeds", "0")
+    check(plain_runs and all("gap_rescored" not in r for r in plain_runs), "re-scored fields without re-scoring")
+    check(all("rescore_seeds" not in s for s in plain_summaries), "rescore_seeds in a plain summary")
+    # Re-scoring only adds fields: the bench's own figures are unchanged.
+    for a, b in zip(runs, plain_runs):
+        check(a["gap"] == b["gap"] and a["exposure_us"] == b["exposure_us"], "re-scoring changed a run")
+
+    path = "sim_bench_test.json"
+    with open(path, "w") as f:
+        f.write(text)
+    out = subprocess.run([sys.executable, table, path, "--misses"], capture_output=True, text=True, timeout=60)
+    check(out.returncode == 0, f"bench-table exit {out.returncode}: {out.stderr.strip()}")
+    rows = [l for l in out.stdout.splitlines() if l.startswith("| 64x48 |")]
+    check(len(rows) == 2, f"two table rows expected, got {len(rows)}")
+    for row in rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        rs = [r for r in runs if r["controller"] == cells[1]]
+        check(cells[2] == str(len(rs)), f"{cells[1]}: runs cell {cells[2]} != {len(rs)}")
+        within = sum(1 for r in rs if r["gap"] <= 0.02 and r["gap_vs_median"] <= 0.10)
+        check(cells[6] == f"**{within}**", f"{cells[1]}: within-both-gaps cell {cells[6]} != {within}")
+    empty = subprocess.run([sys.executable, table, "/dev/null"], capture_output=True, text=True, timeout=60)
+    check(empty.returncode != 0 and "no runs" in empty.stderr, "empty input is an error")
+
+    print(f"{'FAIL' if failures else 'PASS'}: {len(failures)} failure(s)")
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
