@@ -565,8 +565,10 @@ static void gst_noise_aware_ae_class_init(GstNoiseAwareAeClass* klass) {
   install_uint(gobject_class, PROP_HOLD_INTERVAL, "hold-interval", "Hold interval",
                "While converged, run the full metric on every n-th frame only and watch the "
                "frames in between with a subsampled mean/histogram summary (a summary that "
-               "moves brings the full metric back at once); 1: full metric on every frame",
-               1, 1000, d.hold_interval, kMutable);
+               "moves brings the full metric back at once); 1: full metric on every frame; "
+               "0: automatic, from the metric's measured time (8..64, see the frame "
+               "messages' hold-interval)",
+               0, 1000, d.hold_interval, kMutable);
   g_object_class_install_property(
       gobject_class, PROP_POST_MESSAGES,
       g_param_spec_boolean("post-messages", "Post messages",

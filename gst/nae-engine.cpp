@@ -532,8 +532,12 @@ void Engine::process(GstVideoFrame* frame, const GstSegment* segment, Status* st
   MetricResult r = last_;
   if (full) {
     if (planes.limited_range) planes.luma = expand_limited_range(planes.luma, range_buf_);
+    const auto m0 = std::chrono::steady_clock::now();
     r = planes.rgb ? metric_.evaluate_rgb(planes.r, planes.g, planes.b)
                    : metric_.evaluate(planes.luma);
+    const std::chrono::duration<double, std::micro> metric_time = std::chrono::steady_clock::now() - m0;
+    const ImageView& timed = planes.rgb ? planes.g : planes.luma;
+    metric_cost_.add(metric_time.count(), timed.width, timed.height);
     // The core promises finite values; a frame that breaks that is not scored.
     for (double* v : {&r.gradient, &r.entropy, &r.noise, &r.score, &r.mean}) {
       if (!std::isfinite(*v)) {
@@ -648,9 +652,13 @@ const char* Engine::state_name() const {
   return to_string(last_out_.state);
 }
 
+unsigned Engine::hold_interval_in_effect() const {
+  return s_.hold_interval > 0 ? s_.hold_interval : auto_hold_interval(metric_cost_.median_us());
+}
+
 HoldWatchParams Engine::watch_params() const {
   HoldWatchParams w;
-  w.full_interval = std::max(1u, s_.hold_interval);
+  w.full_interval = hold_interval_in_effect();
   // Nelder-Mead and the ladder (its scene watch takes the same properties) take
   // their reference from the first reference-frames frames of the hold, then
   // need a full window.
@@ -663,10 +671,11 @@ HoldWatchParams Engine::watch_params() const {
 
 bool Engine::need_full_metric(const FramePlanes& planes, bool holding) {
   summary_ = FrameSummary{};
-  if (!holding || s_.hold_interval <= 1) {
+  if (!holding || s_.hold_interval == 1) {
     watch_.reset();
     return true;
   }
+  if (s_.hold_interval == 0) watch_.set_full_interval(hold_interval_in_effect());
   const ImageView& plane = planes.rgb ? planes.g : planes.luma;
   summary_ = summarize(plane, summary_step(plane.width, plane.height));
   return watch_.observe(summary_);
@@ -691,7 +700,9 @@ GstStructure* Engine::frame_structure(const MetricResult& r) const {
       last_height_, "measured", G_TYPE_STRING, last_full_ ? "full" : "summary", "metric-frame",
       G_TYPE_UINT64, static_cast<guint64>(metric_frame_), "watch-mean", G_TYPE_DOUBLE,
       summary_.step > 0 ? finite(summary_.mean) : 0.0, "watch-step", G_TYPE_UINT,
-      static_cast<guint>(summary_.step), "gain-unit", G_TYPE_STRING, gain_unit_name(), nullptr);
+      static_cast<guint>(summary_.step), "hold-interval", G_TYPE_UINT,
+      hold_interval_in_effect(), "gain-unit",
+      G_TYPE_STRING, gain_unit_name(), nullptr);
 }
 
 GstStructure* Engine::event_structure(const char* name) const {

@@ -53,8 +53,9 @@ struct Settings {
   NelderMeadParams nm;
   MeanBrightnessParams mean;
   // Hold state (issue 17): full metric on every n-th frame while converged,
-  // a subsampled summary in between (1: every frame, as before).
-  unsigned hold_interval = 8;
+  // a subsampled summary in between (1: every frame, as before; 0: n from the
+  // measured cost of the metric, auto_hold_interval()).
+  unsigned hold_interval = 0;
 };
 
 // The ladder search's parameters: the Nelder-Mead properties with the same meaning
@@ -136,6 +137,8 @@ class Engine {
   // Hold state: summary of this frame and whether the full metric must run on it.
   bool need_full_metric(const FramePlanes& planes, bool holding);
   HoldWatchParams watch_params() const;
+  // The full-metric interval of the hold: hold-interval, or the automatic one.
+  unsigned hold_interval_in_effect() const;
   GstStructure* frame_structure(const MetricResult& r) const;
   GstStructure* event_structure(const char* name) const;
   void fill_status(Status* status) const;
@@ -150,6 +153,7 @@ class Engine {
   QualityMetric metric_;
   std::vector<std::uint8_t> range_buf_;  // limited-range luma stretched to full range
   HoldWatch watch_;
+  MetricCost metric_cost_;            // times of the full metric, for hold-interval=0
   FrameSummary summary_;              // of the last frame (step 0: none taken)
   bool last_full_ = true;             // the last frame ran the full metric
   std::uint64_t metric_frame_ = 0;    // frame number the metric values in last_ come from

@@ -98,7 +98,45 @@ std::string HoldWatchParams::validate() const {
   return {};
 }
 
+unsigned auto_hold_interval(double metric_us, double budget_us) {
+  if (!std::isfinite(metric_us) || metric_us <= 0.0 || !std::isfinite(budget_us) || budget_us <= 0.0)
+    return kAutoHoldIntervalMin;
+  const double n = std::ceil(metric_us / budget_us);
+  if (n >= static_cast<double>(kAutoHoldIntervalMax)) return kAutoHoldIntervalMax;
+  return std::max(kAutoHoldIntervalMin, static_cast<unsigned>(n));
+}
+
+void MetricCost::add(double us, int width, int height) {
+  if (!std::isfinite(us) || us < 0.0) return;
+  if (width != width_ || height != height_) {
+    reset();
+    width_ = width;
+    height_ = height;
+  }
+  samples_[next_] = us;
+  next_ = (next_ + 1) % kMetricCostSamples;
+  count_ = std::min(count_ + 1, kMetricCostSamples);
+}
+
+double MetricCost::median_us() const {
+  if (count_ == 0) return std::nan("");
+  std::array<double, kMetricCostSamples> v = samples_;
+  auto mid = v.begin() + count_ / 2;
+  std::nth_element(v.begin(), mid, v.begin() + count_);
+  if (count_ % 2) return *mid;
+  return 0.5 * (*mid + *std::max_element(v.begin(), mid));
+}
+
+void MetricCost::reset() {
+  count_ = next_ = 0;
+  width_ = height_ = 0;
+}
+
 HoldWatch::HoldWatch(const HoldWatchParams& params) { set_params(params); }
+
+void HoldWatch::set_full_interval(unsigned full_interval) {
+  if (full_interval >= 1) params_.full_interval = full_interval;
+}
 
 void HoldWatch::set_params(const HoldWatchParams& params) {
   if (!params.validate().empty()) return;

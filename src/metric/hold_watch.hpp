@@ -68,6 +68,39 @@ struct HoldWatchParams {
   std::string validate() const;
 };
 
+// Automatic full_interval (the element's hold-interval=0): the full metric's cost
+// spread over the hold's frames stays near kAutoHoldBudgetUs per frame, so a slower
+// CPU (AVX2-only, ARM's scalar kernels) or a bigger frame gets a longer interval,
+// between kAutoHoldIntervalMin (the fixed default before auto, kept on fast CPUs so
+// a change the summary cannot see waits no longer than before) and
+// kAutoHoldIntervalMax (about 2 s at 30 fps).  Issue 17's goal is 0.5 ms per 1080p
+// holding frame; the summary (about 0.1 ms) and the hold's warm-up of full frames
+// take the rest.  Not in the paper (docs/algorithm.md, "Cheap hold state").
+constexpr double kAutoHoldBudgetUs = 200.0;
+constexpr unsigned kAutoHoldIntervalMin = 8;
+constexpr unsigned kAutoHoldIntervalMax = 64;
+// ceil(metric_us / budget_us) within [kAutoHoldIntervalMin, kAutoHoldIntervalMax];
+// kAutoHoldIntervalMin for a cost that is not a positive finite number.
+unsigned auto_hold_interval(double metric_us, double budget_us = kAutoHoldBudgetUs);
+
+// Median time of the last kMetricCostSamples full-metric frames of one frame size:
+// the element times its own metric and feeds the automatic interval with it.  A new
+// frame size starts over (the cost follows the pixel count).
+class MetricCost {
+ public:
+  static constexpr unsigned kMetricCostSamples = 15;
+  void add(double us, int width, int height);  // non-finite or negative times are dropped
+  double median_us() const;                    // NaN before the first sample
+  unsigned samples() const { return count_; }
+  void reset();
+
+ private:
+  std::array<double, kMetricCostSamples> samples_{};
+  unsigned count_ = 0;
+  unsigned next_ = 0;
+  int width_ = 0, height_ = 0;
+};
+
 // Decides, frame by frame while the controller holds, whether the full metric
 // must run.  Pure: no clock, no I/O.
 class HoldWatch {
@@ -76,6 +109,9 @@ class HoldWatch {
 
   void set_params(const HoldWatchParams& params);  // invalid params are ignored
   const HoldWatchParams& params() const { return params_; }
+  // Changes full_interval only (>= 1; 0 is ignored), keeping the hold's state: the
+  // interval takes effect from the next frame counted towards it.
+  void set_full_interval(unsigned full_interval);
 
   // The hold ended (or never began): the next observe() starts a new one.
   void reset();

@@ -156,6 +156,7 @@ struct ControlRun {
   std::uint64_t step_frame = 0;   // first frame rendered with the new light (0: no step yet)
   std::uint64_t restart_frame = 0;
   std::uint64_t summary_frames = 0;  // holding frames that ran the summary only
+  unsigned hold_interval = 0;  // `hold-interval` of the last holding message before the step
   std::vector<double> searching_ms, holding_ms, after_step_ms;
   std::vector<double> steady_ms;  // holding frames after the first kWarmFrames of a hold
   bool ok = false;
@@ -204,6 +205,11 @@ GstBusSyncReply on_sync_message(GstBus*, GstMessage* msg, gpointer data) {
     if (gst_structure_has_name(st, "noiseawareae") && measured != nullptr &&
         std::string(measured) == "summary" && run->step_frame == 0)
       ++run->summary_frames;
+    const gchar* state = gst_structure_get_string(st, "state");
+    guint interval = 0;
+    if (gst_structure_has_name(st, "noiseawareae") && state != nullptr && std::string(state) == "converged" &&
+        run->step_frame == 0 && gst_structure_get_uint(st, "hold-interval", &interval))
+      run->hold_interval = interval;
   }
   return GST_BUS_PASS;
 }
@@ -268,8 +274,9 @@ int bench_control(const Options& opt) {
               "scene), noiseawareae mode=control %s; x%g light after %d converged frames\n",
               opt.width, opt.height, opt.frames, opt.reps, opt.element_props.c_str(), opt.step,
               opt.step_after);
-  std::printf("%-6s %4s %22s %22s %20s %8s %12s %14s\n", "format", "rep", "searching ms/fr (n)",
-              "holding ms/fr (n)", "steady ms/fr (n)", "summary", "hold median", "step->restart");
+  std::printf("%-6s %4s %22s %22s %20s %8s %12s %14s %9s\n", "format", "rep", "searching ms/fr (n)",
+              "holding ms/fr (n)", "steady ms/fr (n)", "summary", "hold median", "step->restart",
+              "interval");
   int failures = 0;
   for (const std::string& fmt : opt.formats) {
     std::vector<double> search_mean, hold_mean, steady_mean, latency;
@@ -294,9 +301,9 @@ int bench_control(const Options& opt) {
       } else if (run.step_frame != 0) {
         std::snprintf(lat, sizeof lat, "none in %zu", run.after_step_ms.size());
       }
-      std::printf("%-6s %4d %22s %22s %20s %8llu %12s %14s\n", fmt.c_str(), r + 1, search, hold,
+      std::printf("%-6s %4d %22s %22s %20s %8llu %12s %14s %9u\n", fmt.c_str(), r + 1, search, hold,
                   steady, static_cast<unsigned long long>(run.summary_frames),
-                  ms_or_dash(run.holding_ms, false).c_str(), lat);
+                  ms_or_dash(run.holding_ms, false).c_str(), lat, run.hold_interval);
       if (!run.searching_ms.empty()) search_mean.push_back(mean_of(run.searching_ms));
       if (!run.holding_ms.empty()) hold_mean.push_back(mean_of(run.holding_ms));
       if (!run.steady_ms.empty()) steady_mean.push_back(mean_of(run.steady_ms));
@@ -309,7 +316,8 @@ int bench_control(const Options& opt) {
   std::printf("ms/fr = mean element CPU per frame (CLOCK_THREAD_CPUTIME_ID, sink to src pad) over "
               "the frames in that state before the step; steady = holding frames after the first "
               "30 of a hold; summary = posted messages (throttled "
-              "by `interval`) of holding frames that ran the summary only; med = median over repetitions\n");
+              "by `interval`) of holding frames that ran the summary only; interval = the hold's "
+              "full-metric interval (messages' `hold-interval`); med = median over repetitions\n");
   return failures ? 1 : 0;
 }
 

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "metric/hold_watch.hpp"
 #include "metric/quality_metric.hpp"
 #include "nae-applied-meta.h"
 #include "sim/camera_simulator.hpp"
@@ -31,6 +32,7 @@ struct FrameMsg {
   std::string measured;  // "full" or "summary" (hold state)
   guint64 frame = 0, metric_frame = 0;
   guint watch_step = 0;
+  guint hold_interval = 0;
 };
 
 struct LoopRun {
@@ -138,6 +140,7 @@ LoopRun run_loop(double start_exposure_us, double start_gain_db, guint64 seed, i
           gst_structure_get_uint64(s, "frame", &f.frame);
           gst_structure_get_uint64(s, "metric-frame", &f.metric_frame);
           gst_structure_get_uint(s, "watch-step", &f.watch_step);
+          gst_structure_get_uint(s, "hold-interval", &f.hold_interval);
           run.frames.push_back(f);
         } else {
           run.events.emplace_back(gst_structure_get_name(s));
@@ -340,12 +343,22 @@ TEST(ClosedLoopHoldState, SummaryFramesAreLabelledAndTheStepIsNoticedAsFast) {
     EXPECT_EQ(f.noise, from.noise);
     EXPECT_EQ(f.mean, from.mean);
   }
+  // The default is the automatic interval: within its bounds, and no quiet stretch of
+  // summary-only frames longer than the interval the messages report.
+  std::size_t run_of_summaries = 0;
+  for (const FrameMsg& f : cheap.frames) {
+    EXPECT_GE(f.hold_interval, nae::kAutoHoldIntervalMin);
+    EXPECT_LE(f.hold_interval, nae::kAutoHoldIntervalMax);
+    run_of_summaries = f.measured == "summary" ? run_of_summaries + 1 : 0;
+    EXPECT_LT(run_of_summaries, f.hold_interval) << "frame " << f.frame;
+  }
   for (std::size_t i = 0; i < 150; ++i) held += cheap.frames[i].state == "converged" ? 1 : 0;
   ASSERT_GT(held, 40u) << "the loop must hold well before the step";
   EXPECT_GT(summaries, held / 2) << "most holding frames should skip the metric";
   for (const FrameMsg& f : every.frames) {
     EXPECT_EQ(f.measured, "full");
     EXPECT_EQ(f.watch_step, 0u);
+    EXPECT_EQ(f.hold_interval, 1u);
   }
 
   const std::size_t every_frames = frames_to_restart(every, step.after_frame);

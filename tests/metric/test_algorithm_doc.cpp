@@ -140,6 +140,11 @@ std::map<std::string, Registry> registries() {
         {"histogram_floor", num(d.histogram_floor)}, {"detail_floor", num(d.detail_floor)},
         {"z", num(d.z)}};
   }
+  // Constants of the automatic hold interval (hold_watch.hpp), as a table of their own.
+  r["AutoHoldInterval"] = {{"kAutoHoldBudgetUs", num(kAutoHoldBudgetUs)},
+                           {"kAutoHoldIntervalMin", num(kAutoHoldIntervalMin)},
+                           {"kAutoHoldIntervalMax", num(kAutoHoldIntervalMax)},
+                           {"kMetricCostSamples", num(MetricCost::kMetricCostSamples)}};
   {
     const ResponseWatchParams d;
     r["ResponseWatchParams"] = {
@@ -280,7 +285,7 @@ TEST(AlgorithmDoc, ParameterTablesMatchTheCode) {
   }
   for (const char* t : {"MetricParams", "NelderMeadParams", "MeanBrightnessParams",
                         "GradientAscentParams", "SensorParams", "LadderSearchParams",
-                        "HoldWatchParams", "ResponseWatchParams", "DelayWatchParams",
+                        "HoldWatchParams", "AutoHoldInterval", "ResponseWatchParams", "DelayWatchParams",
                         "GainScaleWatchParams"})
     EXPECT_TRUE(seen_tables.count(t)) << "no table for " << t;
 }

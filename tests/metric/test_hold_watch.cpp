@@ -2,7 +2,9 @@
 // when the full metric must run.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -108,6 +110,62 @@ TEST(HoldWatch, FullMetricOnEveryFrameOfTheWarmupThenEveryNth) {
   EXPECT_EQ(fulls, 4u);  // 32 steady frames, one in 8
   EXPECT_TRUE(full.back());
   EXPECT_FALSE(watch.moved());
+}
+
+TEST(HoldWatch, ALongerIntervalSetDuringTheHoldKeepsItsState) {
+  const int w = 320, h = 240;
+  HoldWatch watch(params(8));
+  for (unsigned k = 0; k < 10; ++k) watch.observe(summary_of(frame(w, h, 1.0, k), w, h));  // warm-up
+  ASSERT_TRUE(watch.has_reference());
+  watch.set_full_interval(16);
+  watch.set_full_interval(0);  // ignored
+  EXPECT_EQ(watch.params().full_interval, 16u);
+  EXPECT_TRUE(watch.has_reference()) << "the reference of the hold is kept";
+  unsigned fulls = 0;
+  for (unsigned k = 10; k < 10 + 64; ++k) fulls += watch.observe(summary_of(frame(w, h, 1.0, k), w, h)) ? 1 : 0;
+  EXPECT_EQ(fulls, 4u);  // 64 steady frames, one in 16
+}
+
+TEST(AutoHoldInterval, SpreadsTheMetricsCostOverTheBudgetWithinItsBounds) {
+  EXPECT_EQ(auto_hold_interval(50.0), kAutoHoldIntervalMin);  // fast: as the old fixed default
+  EXPECT_EQ(auto_hold_interval(kAutoHoldBudgetUs * kAutoHoldIntervalMin), kAutoHoldIntervalMin);
+  EXPECT_EQ(auto_hold_interval(kAutoHoldBudgetUs * kAutoHoldIntervalMin + 1.0), kAutoHoldIntervalMin + 1);
+  EXPECT_EQ(auto_hold_interval(2800.0, 200.0), 14u);    // the AVX2 proxy's 1080p metric
+  EXPECT_EQ(auto_hold_interval(2801.0, 200.0), 15u);    // ceil: never over the budget
+  EXPECT_EQ(auto_hold_interval(1e6), kAutoHoldIntervalMax);
+  EXPECT_EQ(auto_hold_interval(1e300), kAutoHoldIntervalMax);
+  for (double bad : {0.0, -5.0, std::nan(""), std::numeric_limits<double>::infinity()})
+    EXPECT_EQ(auto_hold_interval(bad), kAutoHoldIntervalMin) << bad;
+  EXPECT_EQ(auto_hold_interval(5000.0, 0.0), kAutoHoldIntervalMin);
+  // Monotonic in the cost.
+  unsigned prev = 0;
+  for (double us = 0.0; us < 20000.0; us += 37.0) {
+    const unsigned n = auto_hold_interval(us);
+    EXPECT_GE(n, prev);
+    prev = n;
+  }
+}
+
+TEST(MetricCost, MedianOfTheRecentFramesOfOneSize) {
+  MetricCost c;
+  EXPECT_TRUE(std::isnan(c.median_us()));
+  c.add(100.0, 64, 48);
+  EXPECT_EQ(c.median_us(), 100.0);
+  c.add(300.0, 64, 48);
+  EXPECT_EQ(c.median_us(), 200.0);  // even count: mean of the middle two
+  c.add(5000.0, 64, 48);            // one preempted frame does not move it far
+  EXPECT_EQ(c.median_us(), 300.0);
+  c.add(std::nan(""), 64, 48);
+  c.add(-1.0, 64, 48);
+  EXPECT_EQ(c.samples(), 3u);
+  // Only the last kMetricCostSamples count.
+  for (unsigned k = 0; k < MetricCost::kMetricCostSamples; ++k) c.add(40.0 + k, 64, 48);
+  EXPECT_EQ(c.samples(), MetricCost::kMetricCostSamples);
+  EXPECT_EQ(c.median_us(), 47.0);
+  // A new frame size starts over.
+  c.add(900.0, 1920, 1080);
+  EXPECT_EQ(c.samples(), 1u);
+  EXPECT_EQ(c.median_us(), 900.0);
 }
 
 TEST(HoldWatch, IntervalOneIsEveryFrame) {
