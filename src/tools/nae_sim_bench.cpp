@@ -116,10 +116,10 @@ void print_summary(const std::string& name, const Tally& t, const BenchOptions& 
               num(t.max_ratio).c_str(), num(t.min_ratio).c_str(), t.within_flash, t.moved_after, t.stale,
               num(percentile(t.step_ns, 0.5)).c_str(), o.width, o.height);
   if (o.rescore_seeds > 0)
-    std::printf(",\"rescore_seeds\":%u,\"gap_median_rescored\":%s,\"gap_worst_rescored\":%s,"
+    std::printf(",\"rescore_seeds\":%u,\"rescore_candidates\":%u,\"gap_median_rescored\":%s,\"gap_worst_rescored\":%s,"
                 "\"gap_vs_median_median_rescored\":%s,\"gap_vs_median_worst_rescored\":%s,"
                 "\"within_both_gaps_rescored\":%u",
-                o.rescore_seeds, num(percentile(t.gaps_range_rescored, 0.5)).c_str(),
+                o.rescore_seeds, o.rescore_candidates, num(percentile(t.gaps_range_rescored, 0.5)).c_str(),
                 num(worst(t.gaps_range_rescored)).c_str(), num(percentile(t.gaps_median_rescored, 0.5)).c_str(),
                 num(worst(t.gaps_median_rescored)).c_str(), t.within_gaps_rescored);
   std::printf("}\n");

@@ -34,6 +34,7 @@ endif
 # starts nae-sim itself, without the cross file's exe_wrapper.
 if not meson.is_cross_build()
   test('sim_bench', find_program('python3'),
-    args: [files('sim_bench_test.py'), nae_sim_exe, files('../../scripts/bench-table.py')],
+    args: [files('sim_bench_test.py'), nae_sim_exe, files('../../scripts/bench-table.py'),
+      files('../../docs/benchmarks.md')],
     suite: 'sim', timeout: 300)
 endif

@@ -1,14 +1,16 @@
 #!/usr/bin/env python3
 """nae-sim --bench (issue 15's bench) and scripts/bench-table.py on one small case.
 
-usage: sim_bench_test.py NAE_SIM BENCH_TABLE
+usage: sim_bench_test.py NAE_SIM BENCH_TABLE BENCHMARKS_MD
 
 Checks the per-run and summary fields, that the re-scored yardstick is there when asked
 for and absent with --bench-rescore-seeds 0, that its counts agree with the per-run gaps,
-and that the table script counts the same runs the bench printed.
+that the table script counts the same runs the bench printed, and that the defaults
+docs/benchmarks.md quotes for the re-scoring are the bench's.
 """
 import json
 import math
+import re
 import subprocess
 import sys
 
@@ -35,7 +37,7 @@ def finite_numbers(d):
 
 
 def main():
-    nae_sim, table = sys.argv[1], sys.argv[2]
+    nae_sim, table, benchmarks_md = sys.argv[1], sys.argv[2], sys.argv[3]
     text, runs, summaries = bench(nae_sim, "--bench-rescore-seeds", "4")
     # 2 procedural scenes x (4 issue starts + 1 random) x 2 controllers.
     check(len(runs) == 20, f"20 runs expected, got {len(runs)}")
@@ -54,6 +56,20 @@ def main():
               f'{s["controller"]}: within_both_gaps_rescored {s.get("within_both_gaps_rescored")} != {within}')
         check(s["rescore_seeds"] == 4, "rescore_seeds echoed")
         check(finite_numbers(s), f"non-finite number in {s}")
+
+    # Defaults, as docs/benchmarks.md ("Issue-15 bench, session 8") quotes them.
+    with open(benchmarks_md) as f:
+        doc = " ".join(f.read().split())
+    seeds = re.search(r"--bench-rescore-seeds N`, default (\d+)", doc)
+    candidates = re.search(r"the sweep's (\d+) best valid points", doc)
+    check(seeds is not None and candidates is not None, "benchmarks.md no longer quotes the re-scoring defaults")
+    _, _, default_summaries = bench(nae_sim)
+    for s in default_summaries:
+        if seeds and candidates:
+            check(s.get("rescore_seeds") == int(seeds.group(1)),
+                  f'default rescore_seeds {s.get("rescore_seeds")}, docs {seeds.group(1)}')
+            check(s.get("rescore_candidates") == int(candidates.group(1)),
+                  f'default rescore_candidates {s.get("rescore_candidates")}, docs {candidates.group(1)}')
 
     _, plain_runs, plain_summaries = bench(nae_sim, "--bench-rescore-seeds", "0")
     check(plain_runs and all("gap_rescored" not in r for r in plain_runs), "re-scored fields without re-scoring")
