@@ -675,7 +675,7 @@ bool Engine::need_full_metric(const FramePlanes& planes, bool holding) {
     watch_.reset();
     return true;
   }
-  if (s_.hold_interval == 0) watch_.set_full_interval(hold_interval_in_effect());
+  watch_.set_full_interval(hold_interval_in_effect());  // the automatic one follows the metric's time
   const ImageView& plane = planes.rgb ? planes.g : planes.luma;
   summary_ = summarize(plane, summary_step(plane.width, plane.height));
   return watch_.observe(summary_);

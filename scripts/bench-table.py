@@ -38,7 +38,7 @@ def median(v):
 
 
 def load(paths):
-    runs, sizes = [], {}
+    runs = []
     for path in paths:
         pending = []
         with open(path) as f:
@@ -49,10 +49,9 @@ def load(paths):
                 d = json.loads(line)
                 if d.get("bench"):
                     # The summary line carries the frame size of the runs before it.
-                    sizes[d["controller"]] = f'{d["width"]}x{d["height"]}'
                     for r in pending:
                         if r["controller"] == d["controller"]:
-                            r["size"] = sizes[d["controller"]]
+                            r["size"] = f'{d["width"]}x{d["height"]}'
                 elif "frames_to_converge" in d:
                     pending.append(d)
         runs.extend(r for r in pending if "size" in r)

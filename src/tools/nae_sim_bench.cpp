@@ -211,9 +211,11 @@ int run_bench(const BenchOptions& o) {
         t.gaps_range.push_back(f.gap_range);
         t.gaps_median.push_back(f.gap_median);
         if (within_goal(f.gap_range, f.gap_median)) ++t.within_gaps;
-        t.gaps_range_rescored.push_back(f.gap_range_rescored);
-        t.gaps_median_rescored.push_back(f.gap_median_rescored);
-        if (o.rescore_seeds > 0 && within_goal(f.gap_range_rescored, f.gap_median_rescored)) ++t.within_gaps_rescored;
+        if (o.rescore_seeds > 0) {
+          t.gaps_range_rescored.push_back(f.gap_range_rescored);
+          t.gaps_median_rescored.push_back(f.gap_median_rescored);
+          if (within_goal(f.gap_range_rescored, f.gap_median_rescored)) ++t.within_gaps_rescored;
+        }
         if (f.max_mean_ratio <= 1.6 && f.min_mean_ratio >= 0.6) ++t.within_flash;
         if (r.commands_after_converged > 0 || r.restarts > 0) ++t.moved_after;
         t.max_ratio = std::max(t.max_ratio, f.max_mean_ratio);

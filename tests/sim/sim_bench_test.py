@@ -46,8 +46,8 @@ def main():
         check(finite_numbers(r), f"non-finite number in {r}")
         for key in ("gap_rescored", "gap_vs_median_rescored", "best_score_rescored", "score_rescored"):
             check(key in r, f"{key} missing from a run")
-        # The held setting is scored on the re-scoring seeds too: a gap of the same sign
-        # structure, never a copy of the 3-seed one.
+        # The held setting is scored again on the re-scoring seeds, not copied from the
+        # sweep's 3 seeds.
         check(r.get("score_rescored") != r["score"], "held score re-scored on the same seeds")
     for s in summaries:
         rs = [r for r in runs if r["controller"] == s["controller"]]
