@@ -168,17 +168,18 @@ NAE_AVX2 inline void sobel256(const Taps256& a, const Taps256& b, const Taps256&
   gy = _mm256_sub_epi16(bottom, top);
 }
 
-// key_of(gx^2 + gy^2) for 16 pixels, in pixel order: unpack and pack work
-// within 128-bit lanes, so the order survives the round trip.
+// key_of(gx^2 + gy^2) for 16 pixels as min(m2, (m2 >> 6) + 32256), m2 saturated
+// to 16 bits: equal to key_of for every m2 because 32768 is a multiple of 64.
+// unpack and pack work within 128-bit lanes, so the pixel order survives.
 NAE_AVX2 inline __m256i keys256(__m256i gx, __m256i gy) {
-  const __m256i off = _mm256_set1_epi32(static_cast<int>(kKeyExact));
   const __m256i plo = _mm256_unpacklo_epi16(gx, gy), phi = _mm256_unpackhi_epi16(gx, gy);
   const __m256i m2lo = _mm256_madd_epi16(plo, plo), m2hi = _mm256_madd_epi16(phi, phi);
-  const __m256i klo = _mm256_min_epi32(
-      m2lo, _mm256_add_epi32(_mm256_srai_epi32(_mm256_sub_epi32(m2lo, off), kKeyShift), off));
-  const __m256i khi = _mm256_min_epi32(
-      m2hi, _mm256_add_epi32(_mm256_srai_epi32(_mm256_sub_epi32(m2hi, off), kKeyShift), off));
-  return _mm256_packus_epi32(klo, khi);
+  const __m256i m2 = _mm256_packus_epi32(m2lo, m2hi);
+  const __m256i coarse = _mm256_packus_epi32(_mm256_srli_epi32(m2lo, kKeyShift),
+                                             _mm256_srli_epi32(m2hi, kKeyShift));
+  constexpr int kCoarseOffset = static_cast<int>(kKeyExact - (kKeyExact >> kKeyShift));
+  static_assert(kKeyExact % (1u << kKeyShift) == 0, "keys256 needs 64 | kKeyExact");
+  return _mm256_min_epu16(m2, _mm256_add_epi16(coarse, _mm256_set1_epi16(static_cast<short>(kCoarseOffset))));
 }
 // |I * M| (Immerkaer's response) for 16 pixels.
 NAE_AVX2 inline __m256i immerkaer256(const Taps256& a, const Taps256& b, const Taps256& c) {
@@ -596,16 +597,66 @@ void bin_selected(const std::uint16_t* out_k, const std::uint16_t* out_v, std::s
 #endif  // NAE_HAVE_AVX2_KERNELS (helpers)
 
 #if defined(NAE_HAVE_AVX2_KERNELS)
-// sobel_bracket_row_avx512 in 16 columns per step; the pshufb table left-packs
-// the selected keys and values.  Returns the first column not processed.
+// The 3x3 kernels are separable: per column x, s = a + 2b + c (Sobel's smoothing),
+// d = c - a (Sobel's difference) and v = a - 2b + c (Immerkaer's second
+// difference) give gx = s[x+2] - s[x], gy = d[x] + 2d[x+1] + d[x+2] and
+// I * M = v[x] - 2v[x+1] + v[x+2].  Computing the column terms once per column,
+// not three times per pixel, leaves the AVX2 kernel fewer widening loads and adds.
+NAE_AVX2 void column_terms_avx2(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c,
+                                int w, std::int16_t* s, std::int16_t* d, std::int16_t* v,
+                                std::uint32_t* h4) {
+  int x = 0;
+  for (; x + 16 <= w; x += 16) {
+    if (h4) {
+      if (uniform16(b + x)) {
+        h4[b[x]] += 16;
+      } else {
+        for (int j = x; j < x + 16; j += 4) {
+          ++h4[b[j]];
+          ++h4[256 + b[j + 1]];
+          ++h4[512 + b[j + 2]];
+          ++h4[768 + b[j + 3]];
+        }
+      }
+    }
+    const __m256i va = _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + x)));
+    const __m256i vb = _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + x)));
+    const __m256i vc = _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c + x)));
+    const __m256i ac = _mm256_add_epi16(va, vc), bb = _mm256_add_epi16(vb, vb);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(s + x), _mm256_add_epi16(ac, bb));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(d + x), _mm256_sub_epi16(vc, va));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(v + x), _mm256_sub_epi16(ac, bb));
+  }
+  for (; x < w; ++x) {
+    if (h4) ++h4[b[x]];
+    s[x] = static_cast<std::int16_t>(a[x] + 2 * b[x] + c[x]);
+    d[x] = static_cast<std::int16_t>(c[x] - a[x]);
+    v[x] = static_cast<std::int16_t>(a[x] - 2 * b[x] + c[x]);
+  }
+}
+
+NAE_AVX2 inline __m256i load16(const std::int16_t* p) {
+  return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+}
+
+// sobel_bracket_row_avx512 in 16 columns per step, from the column terms; the
+// pshufb table left-packs the selected keys and values.  Returns the first
+// column not processed.
 NAE_AVX2 __attribute__((target("popcnt"))) int sobel_bracket_row_avx2(
     const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c, int iw,
-    std::uint16_t* keys, KeyBracket& kb) {
-  const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(kb.lo));
-  const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(kb.hi));
+    std::uint16_t* keys, KeyBracket& kb, std::uint32_t* h4) {
+  const int w = iw + 2;
+  kb.col_terms.resize(3 * static_cast<std::size_t>(w));
+  std::int16_t* s = kb.col_terms.data();
+  std::int16_t* d = s + w;
+  std::int16_t* v = d + w;
+  column_terms_avx2(a, b, c, w, s, d, v, h4);
+  // Keys are compared as signed int16 after ^ 0x8000 (no unsigned compare in AVX2).
+  const __m256i bias = _mm256_set1_epi16(static_cast<short>(0x8000));
+  const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(kb.lo ^ 0x8000u));
+  const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(kb.hi ^ 0x8000u));
   const __m256i tlo = _mm256_set1_epi16(static_cast<short>(kb.tau_low - 1));
   const __m256i thi = _mm256_set1_epi16(static_cast<short>(kb.tau_high + 1));
-  const __m256i flag = _mm256_set1_epi16(static_cast<short>(0x8000));
   const __m256i ones = _mm256_set1_epi16(1);
   const __m256i zero = _mm256_setzero_si256();
   kb.row.resize(static_cast<std::size_t>(iw) + 32);
@@ -615,31 +666,37 @@ NAE_AVX2 __attribute__((target("popcnt"))) int sobel_bracket_row_avx2(
   std::size_t m = 0;
   int i = 0;
   while (i + 16 <= iw) {
-    // int32 lanes gain at most 2 (counts) or 2 * 4080 (sums) per step.
-    __m256i acc_lt = zero, acc_le = zero, acc_sum = zero, acc_cnt = zero;
-    for (int steps = 0; steps < 4096 && i + 16 <= iw; ++steps, i += 16) {
-      const Taps256 ta = load_taps256(a + i), tb = load_taps256(b + i), tc = load_taps256(c + i);
-      __m256i gx, gy;
-      sobel256(ta, tb, tc, gx, gy);
+    // Counts in uint16 lanes (+1 per step), the sum in int32 lanes (+2 * 2040).
+    __m256i acc_lt = zero, acc_gt = zero, acc_cnt = zero, acc_sum = zero;
+    int steps = 0;
+    for (; steps < 4096 && i + 16 <= iw; ++steps, i += 16) {
+      const __m256i gx = _mm256_sub_epi16(load16(s + i + 2), load16(s + i));
+      const __m256i d1 = load16(d + i + 1);
+      const __m256i gy = _mm256_add_epi16(_mm256_add_epi16(load16(d + i), load16(d + i + 2)),
+                                          _mm256_add_epi16(d1, d1));
+      const __m256i v1 = load16(v + i + 1);
+      const __m256i ar = _mm256_abs_epi16(_mm256_sub_epi16(
+          _mm256_add_epi16(load16(v + i), load16(v + i + 2)), _mm256_add_epi16(v1, v1)));
       const __m256i k = keys256(gx, gy);
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(keys + i), k);
-      const __m256i ar = immerkaer256(ta, tb, tc);
+      const __m256i centre =
+          _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + i + 1)));
       const __m256i unsat =
-          _mm256_and_si256(_mm256_cmpgt_epi16(tb.m, tlo), _mm256_cmpgt_epi16(thi, tb.m));
-      // Unsigned compares by saturating subtraction.
-      const __m256i ge_lo = _mm256_cmpeq_epi16(_mm256_subs_epu16(lo_v, k), zero);
-      const __m256i le_lo = _mm256_cmpeq_epi16(_mm256_subs_epu16(k, lo_v), zero);
-      const __m256i le_hi = _mm256_cmpeq_epi16(_mm256_subs_epu16(k, hi_v), zero);
-      const __m256i take = _mm256_and_si256(le_lo, unsat);
-      acc_lt = _mm256_add_epi32(acc_lt, _mm256_madd_epi16(_mm256_andnot_si256(ge_lo, ones), ones));
-      acc_le = _mm256_sub_epi32(acc_le, _mm256_madd_epi16(le_lo, ones));
+          _mm256_and_si256(_mm256_cmpgt_epi16(centre, tlo), _mm256_cmpgt_epi16(thi, centre));
+      const __m256i kf = _mm256_xor_si256(k, bias);
+      const __m256i lt_lo = _mm256_cmpgt_epi16(lo_v, kf);
+      const __m256i gt_lo = _mm256_cmpgt_epi16(kf, lo_v);
+      const __m256i gt_hi = _mm256_cmpgt_epi16(kf, hi_v);
+      const __m256i take = _mm256_andnot_si256(gt_lo, unsat);
+      acc_lt = _mm256_sub_epi16(acc_lt, lt_lo);
+      acc_gt = _mm256_sub_epi16(acc_gt, gt_lo);
+      acc_cnt = _mm256_sub_epi16(acc_cnt, take);
       acc_sum = _mm256_add_epi32(acc_sum, _mm256_madd_epi16(_mm256_and_si256(ar, take), ones));
-      acc_cnt = _mm256_sub_epi32(acc_cnt, _mm256_madd_epi16(take, ones));
-      const __m256i in = _mm256_andnot_si256(le_lo, le_hi);
+      const __m256i in = _mm256_andnot_si256(gt_hi, gt_lo);
       const unsigned bits = static_cast<unsigned>(_mm256_movemask_epi8(_mm256_packs_epi16(in, zero)));
       const unsigned m0 = bits & 0xFFu, m1 = (bits >> 16) & 0xFFu;
-      const __m256i vals =
-          _mm256_or_si256(_mm256_and_si256(ar, unsat), _mm256_andnot_si256(unsat, flag));
+      // Saturated centres carry the flag 0x8000 instead of their response.
+      const __m256i vals = _mm256_blendv_epi8(bias, ar, unsat);
       pack_store(out_k + m, _mm256_castsi256_si128(k), m0);
       pack_store(out_v + m, _mm256_castsi256_si128(vals), m0);
       m += static_cast<std::size_t>(__builtin_popcount(m0));
@@ -647,17 +704,21 @@ NAE_AVX2 __attribute__((target("popcnt"))) int sobel_bracket_row_avx2(
       pack_store(out_v + m, _mm256_extracti128_si256(vals, 1), m1);
       m += static_cast<std::size_t>(__builtin_popcount(m1));
     }
-    alignas(32) std::uint32_t lt8[8], le8[8], s8[8], c8[8];
-    _mm256_store_si256(reinterpret_cast<__m256i*>(lt8), acc_lt);
-    _mm256_store_si256(reinterpret_cast<__m256i*>(le8), acc_le);
+    alignas(32) std::uint16_t lt16[16], gt16[16], c16[16];
+    alignas(32) std::uint32_t s8[8];
+    _mm256_store_si256(reinterpret_cast<__m256i*>(lt16), acc_lt);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(gt16), acc_gt);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(c16), acc_cnt);
     _mm256_store_si256(reinterpret_cast<__m256i*>(s8), acc_sum);
-    _mm256_store_si256(reinterpret_cast<__m256i*>(c8), acc_cnt);
-    for (int j = 0; j < 8; ++j) {
-      kb.below += lt8[j];
-      kb.at_lo += le8[j] - lt8[j];
-      kb.at_or_below.sum_abs += s8[j];
-      kb.at_or_below.count += c8[j];
+    std::uint64_t lt = 0, gt = 0;
+    for (int j = 0; j < 16; ++j) {
+      lt += lt16[j];
+      gt += gt16[j];
+      kb.at_or_below.count += c16[j];
     }
+    for (int j = 0; j < 8; ++j) kb.at_or_below.sum_abs += s8[j];
+    kb.below += lt;
+    kb.at_lo += 16 * static_cast<std::uint64_t>(steps) - lt - gt;
   }
   bin_selected(out_k, out_v, m, kb);
   return i;
@@ -767,9 +828,11 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
       const std::uint8_t* r0 = src.get(y - 1);
       const std::uint8_t* r1 = src.get(y);
       const std::uint8_t* r2 = src.get(y + 1);
+      // The fused AVX2 kernel counts the centre row itself.
+      const bool row_hist_fused = fused && simd == 2;
       if (h4) {
         if (y == 1) histogram_row(r0, w, h4);
-        histogram_row(r1, w, h4);
+        if (!row_hist_fused) histogram_row(r1, w, h4);
         if (y == h - 2) histogram_row(r2, w, h4);
       }
       if (!map && !spec.key_hist && !bracket && !sample) continue;
@@ -783,7 +846,7 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
         }
 #endif
         if (done < iw) {
-          done = sobel_bracket_row_avx2(r0, r1, r2, iw, keys, *bracket);
+          done = sobel_bracket_row_avx2(r0, r1, r2, iw, keys, *bracket, row_hist_fused ? h4 : nullptr);
           sobel_bracket_tail(r0, r1, r2, done, iw, keys, *bracket);
         }
       } else

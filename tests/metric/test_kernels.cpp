@@ -75,9 +75,19 @@ TEST(Kernels, SimdAndScalarAgree) {
         kb.tau_low = 15;
         kb.tau_high = 235;
         kb.reset(lo, hi);
-        detail::GradientScan bspec;
+        // The fused row kernels also make the keys the gradient's cell sums read,
+        // and the AVX2 one counts the intensity histogram's rows.
+        std::vector<std::uint64_t> bcells(6, 0);
+        std::vector<std::uint32_t> bih(256, 0);
+        detail::GradientScan bspec = spec;
+        bspec.key_hist = nullptr;
+        bspec.key_sample = nullptr;
+        bspec.cell_sums = bcells.data();
+        bspec.intensity_hist = bih.data();
         bspec.bracket = &kb;
         detail::scan_gradient(p.view(), bspec, scratch, level);
+        EXPECT_EQ(bcells, cells) << w << " level " << level;
+        EXPECT_EQ(bih, ih) << w << " level " << level;
         if (kb.has_sums) {
           // Cumulative sums up to key t are scan_noise's sums for threshold t.
           detail::NoiseSums s = kb.at_or_below;
