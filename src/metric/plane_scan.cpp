@@ -230,14 +230,13 @@ NAE_AVX512 inline void sobel512(const Taps512& a, const Taps512& b, const Taps51
 
 // keys256 and immerkaer256 for 32 pixels.
 NAE_AVX512 inline __m512i keys512(__m512i gx, __m512i gy) {
-  const __m512i off = _mm512_set1_epi32(static_cast<int>(kKeyExact));
   const __m512i plo = _mm512_unpacklo_epi16(gx, gy), phi = _mm512_unpackhi_epi16(gx, gy);
   const __m512i m2lo = _mm512_madd_epi16(plo, plo), m2hi = _mm512_madd_epi16(phi, phi);
-  const __m512i klo = _mm512_min_epi32(
-      m2lo, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2lo, off), kKeyShift), off));
-  const __m512i khi = _mm512_min_epi32(
-      m2hi, _mm512_add_epi32(_mm512_srai_epi32(_mm512_sub_epi32(m2hi, off), kKeyShift), off));
-  return _mm512_packus_epi32(klo, khi);
+  const __m512i m2 = _mm512_packus_epi32(m2lo, m2hi);
+  const __m512i coarse = _mm512_packus_epi32(_mm512_srli_epi32(m2lo, kKeyShift),
+                                             _mm512_srli_epi32(m2hi, kKeyShift));
+  constexpr int kCoarseOffset = static_cast<int>(kKeyExact - (kKeyExact >> kKeyShift));
+  return _mm512_min_epu16(m2, _mm512_add_epi16(coarse, _mm512_set1_epi16(static_cast<short>(kCoarseOffset))));
 }
 NAE_AVX512 inline __m512i immerkaer512(const Taps512& a, const Taps512& b, const Taps512& c) {
   const __m512i va = _mm512_sub_epi16(_mm512_add_epi16(a.l, a.r), _mm512_add_epi16(a.m, a.m));
@@ -726,13 +725,38 @@ NAE_AVX2 __attribute__((target("popcnt"))) int sobel_bracket_row_avx2(
 #endif
 
 #if defined(NAE_HAVE_AVX512_KERNELS)
+// column_terms_avx2 in 32 columns per step; masked loads and stores cover the
+// row's end.
+NAE_AVX512 void column_terms_avx512(const std::uint8_t* a, const std::uint8_t* b,
+                                    const std::uint8_t* c, int w, std::int16_t* s,
+                                    std::int16_t* d, std::int16_t* v) {
+  for (int x = 0; x < w; x += 32) {
+    const int n = std::min(32, w - x);
+    const __mmask32 valid = n == 32 ? ~__mmask32{0} : static_cast<__mmask32>((1u << n) - 1u);
+    const __m512i va = _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, a + x));
+    const __m512i vb = _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, b + x));
+    const __m512i vc = _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, c + x));
+    const __m512i ac = _mm512_add_epi16(va, vc), bb = _mm512_add_epi16(vb, vb);
+    _mm512_mask_storeu_epi16(s + x, valid, _mm512_add_epi16(ac, bb));
+    _mm512_mask_storeu_epi16(d + x, valid, _mm512_sub_epi16(vc, va));
+    _mm512_mask_storeu_epi16(v + x, valid, _mm512_sub_epi16(ac, bb));
+  }
+}
+
 // Sobel keys of a whole row, the KeyBracket counts, and the masked Immerkaer
 // sums for keys <= lo and per key in (lo, hi], in one sweep: the noise pass
-// fused into pass 1.  The last partial block uses masked loads (no read past
-// the row), so the kernel covers the row.
+// fused into pass 1, from the column terms (see column_terms_avx2).  The last
+// partial block uses masked loads (no read past the row), so the kernel covers
+// the row.
 NAE_AVX512 void sobel_bracket_row_avx512(const std::uint8_t* a, const std::uint8_t* b,
                                          const std::uint8_t* c, int iw, std::uint16_t* keys,
                                          KeyBracket& kb) {
+  const int w = iw + 2;
+  kb.col_terms.resize(3 * static_cast<std::size_t>(w));
+  std::int16_t* s = kb.col_terms.data();
+  std::int16_t* d = s + w;
+  std::int16_t* v = d + w;
+  column_terms_avx512(a, b, c, w, s, d, v);
   const __m512i lo_v = _mm512_set1_epi16(static_cast<short>(kb.lo));
   const __m512i hi_v = _mm512_set1_epi16(static_cast<short>(kb.hi));
   const __m512i tl = _mm512_set1_epi16(static_cast<short>(kb.tau_low));
@@ -745,19 +769,25 @@ NAE_AVX512 void sobel_bracket_row_avx512(const std::uint8_t* a, const std::uint8
   std::uint16_t* out_v = kb.row_vals.data();
   std::size_t m = 0;
   std::uint64_t below = 0, at_lo = 0, cnt = 0;
-  __m512i acc_sum = _mm512_setzero_si512();  // int32 lanes, <= 2 * 4080 per step
+  __m512i acc_sum = _mm512_setzero_si512();  // int32 lanes, <= 2 * 2040 per step
   int steps = 0;
   for (int i = 0; i < iw; i += 32) {
     const int n = std::min(32, iw - i);
     const __mmask32 valid = n == 32 ? ~__mmask32{0} : static_cast<__mmask32>((1u << n) - 1u);
-    const Taps512 ta = load_taps512_masked(a + i, valid), tb = load_taps512_masked(b + i, valid),
-                  tc = load_taps512_masked(c + i, valid);
-    __m512i gx, gy;
-    sobel512(ta, tb, tc, gx, gy);
+    const __m512i gx = _mm512_sub_epi16(_mm512_maskz_loadu_epi16(valid, s + i + 2),
+                                        _mm512_maskz_loadu_epi16(valid, s + i));
+    const __m512i d1 = _mm512_maskz_loadu_epi16(valid, d + i + 1);
+    const __m512i gy = _mm512_add_epi16(
+        _mm512_add_epi16(_mm512_maskz_loadu_epi16(valid, d + i), _mm512_maskz_loadu_epi16(valid, d + i + 2)),
+        _mm512_add_epi16(d1, d1));
+    const __m512i v1 = _mm512_maskz_loadu_epi16(valid, v + i + 1);
+    const __m512i ar = _mm512_abs_epi16(_mm512_sub_epi16(
+        _mm512_add_epi16(_mm512_maskz_loadu_epi16(valid, v + i), _mm512_maskz_loadu_epi16(valid, v + i + 2)),
+        _mm512_add_epi16(v1, v1)));
     const __m512i k = keys512(gx, gy);
     _mm512_mask_storeu_epi16(keys + i, valid, k);
-    const __m512i ar = immerkaer512(ta, tb, tc);
-    const __mmask32 unsat = _mm512_cmpge_epu16_mask(tb.m, tl) & _mm512_cmple_epu16_mask(tb.m, th);
+    const __m512i centre = _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, b + i + 1));
+    const __mmask32 unsat = _mm512_cmpge_epu16_mask(centre, tl) & _mm512_cmple_epu16_mask(centre, th);
     const __mmask32 lt_lo = valid & _mm512_cmplt_epu16_mask(k, lo_v);
     const __mmask32 le_lo = valid & _mm512_cmple_epu16_mask(k, lo_v);
     const __mmask32 in = valid & ~le_lo & _mm512_cmple_epu16_mask(k, hi_v);
@@ -828,7 +858,8 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
       const std::uint8_t* r0 = src.get(y - 1);
       const std::uint8_t* r1 = src.get(y);
       const std::uint8_t* r2 = src.get(y + 1);
-      // The fused AVX2 kernel counts the centre row itself.
+      // The fused AVX2 kernel counts the centre row itself (at AVX-512 that did
+      // not pay: the histogram is a pass of its own there).
       const bool row_hist_fused = fused && simd == 2;
       if (h4) {
         if (y == 1) histogram_row(r0, w, h4);

@@ -76,7 +76,7 @@ struct KeyBracket {
   std::vector<std::uint32_t> bins;  // bins[k - lo - 1]: keys k in (lo, hi]
   std::vector<std::uint16_t> row;   // scratch: one row's keys in (lo, hi]
   std::vector<std::uint16_t> row_vals;  // scratch: their |I * M|, 0x8000 when saturated
-  std::vector<std::int16_t> col_terms;  // scratch: a row's separable column sums (AVX2)
+  std::vector<std::int16_t> col_terms;  // scratch: a row's separable column sums (AVX2, AVX-512)
   // The masked Immerkaer sums fused into the same pass (AVX2 and AVX-512 levels;
   // the pass sets has_sums): with them the threshold's noise sums need no
   // second pass.  Unsaturated = tau_low <= centre <= tau_high.
