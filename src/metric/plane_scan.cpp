@@ -350,16 +350,19 @@ NAE_AVX2 inline void pack_store(std::uint16_t* out, __m128i v, unsigned mask8) {
 NAE_AVX2 __attribute__((target("popcnt"))) int select_keys_avx2(
     const std::uint16_t* keys, int n, std::uint32_t lo, std::uint32_t hi, std::uint16_t* out,
     std::size_t& m) {
-  const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo));
-  const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi));
+  // Unsigned compares as signed ones after ^ 0x8000; hi = 0xFFFF (the LUT's
+  // gamma cut) needs only the lower one.
+  const bool upper = hi < 0xFFFFu;
+  const __m256i bias = _mm256_set1_epi16(static_cast<short>(0x8000));
+  const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(lo ^ 0x8000u));
+  const __m256i hi_v = _mm256_set1_epi16(static_cast<short>(hi ^ 0x8000u));
   const __m256i zero = _mm256_setzero_si256();
   int i = 0;
   for (; i + 16 <= n; i += 16) {
     const __m256i k = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(keys + i));
-    // Unsigned compares by saturating subtraction: k - lo == 0 <=> k <= lo.
-    const __m256i le_lo = _mm256_cmpeq_epi16(_mm256_subs_epu16(k, lo_v), zero);
-    const __m256i le_hi = _mm256_cmpeq_epi16(_mm256_subs_epu16(k, hi_v), zero);
-    const __m256i sel = _mm256_andnot_si256(le_lo, le_hi);
+    const __m256i kf = _mm256_xor_si256(k, bias);
+    const __m256i gt_lo = _mm256_cmpgt_epi16(kf, lo_v);
+    const __m256i sel = upper ? _mm256_andnot_si256(_mm256_cmpgt_epi16(kf, hi_v), gt_lo) : gt_lo;
     // packs keeps 128-bit lanes: mask bits 0-7 are keys 0-7, bits 16-23 keys 8-15.
     const unsigned bits = static_cast<unsigned>(_mm256_movemask_epi8(_mm256_packs_epi16(sel, zero)));
     const unsigned m0 = bits & 0xFFu, m1 = (bits >> 16) & 0xFFu;
