@@ -10,6 +10,13 @@
 #include <cstddef>
 #include <cstdlib>
 
+// Table lookups the vectoriser would turn into emulated gathers stay scalar.
+#if defined(__GNUC__) && !defined(__clang__)
+#define NAE_SCALAR_ONLY __attribute__((optimize("no-tree-vectorize")))
+#else
+#define NAE_SCALAR_ONLY
+#endif
+
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
@@ -422,8 +429,10 @@ std::size_t select_keys(const std::uint16_t* keys, int n, std::uint32_t lo, std:
 }
 
 // Sum of lut[keys[i]], i < n.  Below the gamma cut the LUT is 0, and in most
-// frames most keys are: only keys >= zero_below are looked up.
-std::uint64_t lut_sum(const std::uint16_t* __restrict keys, int n, const std::uint16_t* __restrict lut,
+// frames most keys are: only keys >= zero_below are looked up.  Not
+// auto-vectorised: without a gather GCC emulates one with lane extracts and
+// inserts, which made the lookups about twice as slow as scalar loads.
+NAE_SCALAR_ONLY std::uint64_t lut_sum(const std::uint16_t* __restrict keys, int n, const std::uint16_t* __restrict lut,
                       std::uint32_t zero_below, std::uint16_t* __restrict picked, int simd) {
   std::uint64_t s0 = 0, s1 = 0;
   if (zero_below == 0 || simd < 2) {
