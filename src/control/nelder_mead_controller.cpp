@@ -78,14 +78,27 @@ std::string NelderMeadParams::validate() const {
   return {};
 }
 
+namespace {
+SceneWatchParams watch_params(const NelderMeadParams& p) {
+  SceneWatchParams w;
+  w.change_mean = p.scene_change_mean;
+  w.change_score = p.scene_change_score;
+  w.change_frames = p.scene_change_frames;
+  w.reference_frames = p.reference_frames;
+  return w;
+}
+}  // namespace
+
 NelderMeadController::NelderMeadController(const ControlLimits& limits,
                                            const NelderMeadParams& params)
     : limits_(sanitize_limits(limits)) {
   if (params.validate().empty()) params_ = params;
+  watch_.set_params(watch_params(params_));
 }
 
 void NelderMeadController::set_params(const NelderMeadParams& params) {
   if (params.validate().empty()) params_ = params;
+  watch_.set_params(watch_params(params_));
 }
 
 void NelderMeadController::set_limits(const ControlLimits& limits) {
@@ -118,10 +131,7 @@ void NelderMeadController::reset() {
   history_.clear();
   reuses_ = 0;
   have_best_ = false;
-  ref_count_ = 0;
-  ref_score_sum_ = ref_mean_sum_ = ref_score_sq_ = 0.0;
-  change_windows_ = 0;
-  window_.clear();
+  watch_.start();
   // next_id_ keeps increasing: ids stay unique across resets.
 }
 
@@ -224,52 +234,23 @@ ControllerOutput NelderMeadController::step(const FrameMeasurement& frame,
       const double score = effective_score(frame);
       const double mean = std::isfinite(frame.mean) ? frame.mean : 0.0;
       out.used_frame = true;
-      if (ref_count_ < params_.reference_frames) {
-        ref_score_sum_ += score;
-        ref_mean_sum_ += mean;
-        ref_score_sq_ += score * score;
-        ++ref_count_;
-        const double n = ref_count_;
-        ref_score_ = ref_score_sum_ / n;
-        ref_mean_ = ref_mean_sum_ / n;
-        ref_score_sd_ = n > 1 ? std::sqrt(std::max(0.0, (ref_score_sq_ - n * ref_score_ * ref_score_) / (n - 1))) : 0.0;
-        out.state = state_;
-        out.evaluations = evaluations_;
-        return out;
-      }
-      window_.push_back({score, mean});
-      while (window_.size() > params_.scene_change_frames) window_.pop_front();
-      double avg_score = 0.0, avg_mean = 0.0;
-      for (const auto& w : window_) {
-        avg_score += w.first;
-        avg_mean += w.second;
-      }
-      avg_score /= static_cast<double>(window_.size());
-      avg_mean /= static_cast<double>(window_.size());
-      const bool full = window_.size() == params_.scene_change_frames;
-      const bool mean_moved = std::fabs(avg_mean - ref_mean_) > params_.scene_change_mean;
-      // The metric can be noisy frame to frame: never call its noise a scene change.
-      const double score_error = 4.0 * ref_score_sd_ *
-                                 std::sqrt(1.0 / ref_count_ + 1.0 / static_cast<double>(window_.size()));
-      const double score_threshold =
-          std::max(params_.scene_change_score * std::max(1.0, std::fabs(ref_score_)), score_error);
-      const bool score_moved = std::fabs(avg_score - ref_score_) > score_threshold;
-      change_windows_ = (full && (mean_moved || score_moved)) ? change_windows_ + 1 : 0;
-      if (change_windows_ >= params_.scene_change_frames) {
-        // Scene change: search again from the held point, scored by the window average.
+      if (watch_.add(score, mean)) {
+        // Scene change: search again from the held point, scored by the window average
+        // (read before reset() starts the watch afresh).
         const Point x0 = to_unit(applied.value);
+        const double ref_mean = watch_.reference_mean();
+        Sample s;
+        s.at = x0;
+        s.score = watch_.window_score();
+        s.mean = std::min(255.0, std::max(0.0, watch_.window_mean()));
+        s.valid = frame.valid && std::isfinite(frame.score);
+        s.frames = watch_.window_size();
         reset();
         state_ = ControllerState::Searching;
         pending_any_ = false;
         pending_id_ = applied.command_id;
         out.restarted = true;
-        restore_mean_ = std::min(params_.usable_mean_max, std::max(params_.usable_mean_min, ref_mean_));
-        Sample s;
-        s.at = x0;
-        s.score = avg_score;
-        s.mean = std::min(255.0, std::max(0.0, avg_mean));
-        s.valid = frame.valid && std::isfinite(frame.score);
-        s.frames = static_cast<unsigned>(window_.size());
+        restore_mean_ = std::min(params_.usable_mean_max, std::max(params_.usable_mean_min, ref_mean));
         evaluations_ = 0;
         last_at_ = x0;
         on_sample(s, &out);
@@ -714,10 +695,7 @@ void NelderMeadController::finish(ControllerOutput* out, bool allow_polish) {
   held_ = simplex_[0];
   state_ = ControllerState::Converged;
   phase_ = Phase::Hold;
-  ref_count_ = 0;
-  ref_score_sum_ = ref_mean_sum_ = ref_score_sq_ = 0.0;
-  change_windows_ = 0;
-  window_.clear();
+  watch_.start();
   out->converged = true;
   // Hold the best vertex (not the centroid, unlike the authors' live code).
   if (linf(last_at_, held_.x) > 1e-9) {

@@ -5,13 +5,12 @@
 
 #include <array>
 #include <cstdint>
-#include <deque>
-#include <utility>
 #include <string>
 #include <vector>
 
 #include "control/controller.hpp"
 #include "control/exposure.hpp"
+#include "control/scene_watch.hpp"
 
 namespace nae {
 
@@ -215,15 +214,7 @@ class NelderMeadController : public ExposureController {
   bool have_best_ = false;
 
   Vertex held_{};
-  unsigned ref_count_ = 0;  // reference frames seen at the held point
-  double ref_score_sum_ = 0.0;
-  double ref_mean_sum_ = 0.0;
-  double ref_score_sq_ = 0.0;
-  double ref_score_sd_ = 0.0;
-  unsigned change_windows_ = 0;
-  double ref_score_ = 0.0;
-  double ref_mean_ = 0.0;
-  std::deque<std::pair<double, double>> window_;  // (score, mean) of the last frames
+  SceneWatch watch_;  // the hold's scene-change rule (2.7)
 };
 
 }  // namespace nae
