@@ -34,6 +34,10 @@ class FakeCamera {
   double exposure_quantum_us = 0.0;
   bool drop_commands = false;
   bool invalid_when_dark = false;  // frames with mean < 10 are metric-invalid
+  // Frames with a mean outside [valid_mean_min, valid_mean_max) are metric-invalid too (a
+  // low-contrast scene whose edges pass the gamma cut only when bright).
+  double valid_mean_min = 0.0;
+  double valid_mean_max = 256.0;
 
   double u(const ExposureGain& v) const {
     return std::log(v.exposure_us / limits_.exposure_min_us) /
@@ -62,7 +66,8 @@ class FakeCamera {
     f.applied = applied_;
     f.m.mean = mean_of(applied_.value);
     f.m.score = objective(u(applied_.value), v(applied_.value)) + noise * gauss_(rng_);
-    f.m.valid = !(invalid_when_dark && f.m.mean < 10.0);
+    f.m.valid = !(invalid_when_dark && f.m.mean < 10.0) && f.m.mean >= valid_mean_min &&
+                f.m.mean < valid_mean_max;
     if (!f.m.valid) f.m.score = 0.0;
     ++index_;
     return f;

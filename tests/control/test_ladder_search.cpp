@@ -141,6 +141,28 @@ TEST(LadderSearch, NelderMeadHoldsTheDipsLocalPeak) {
   EXPECT_LT(h.score, kDipBest - 0.05) << "held " << c.best().exposure_us << " us " << c.best().gain_db << " dB";
 }
 
+// A defocused page (opencv-doc's text_defocus.jpg at 160x120): its edges pass the gamma cut
+// only in bright frames, so every frame darker than about mean 170 is invalid.  From
+// 1 ms / 24 dB the ladder's first rung lands near mean 110 and descends through invalid
+// frames only; without a rankable rung it must also try the other side instead of holding
+// the invalid frame nearest the target mean.
+TEST(LadderSearch, TriesTheOtherSideWhenNoRungIsRankable) {
+  FakeCamera cam(kLimits, {1000.0, 24.0}, 2);
+  cam.noise = 0.02;
+  cam.valid_mean_min = 170.0;
+  cam.valid_mean_max = 250.0;
+  const double u_peak = std::log(12000.0 / 100.0) / std::log(330.0);  // 12 ms / 0 dB, mean ~200
+  cam.objective = [u_peak](double u, double v) { return 0.8 - 4.0 * std::pow(u - u_peak, 2.0) - v; };
+  LadderSearchController c(kLimits);
+  const test::RunResult r = test::run(c, cam, 200, kLimits);
+  ASSERT_GT(r.frames_to_converge, 0);
+  EXPECT_LE(r.frames_to_converge, 45);
+  const double held_mean = cam.mean_of(c.best());
+  EXPECT_GE(held_mean, cam.valid_mean_min) << "held " << c.best().exposure_us << " us " << c.best().gain_db << " dB";
+  EXPECT_LT(held_mean, cam.valid_mean_max);
+  EXPECT_GT(cam.objective(cam.u(c.best()), cam.v(c.best())), 0.75);
+}
+
 TEST(LadderSearch, HoldsStill300FramesOnAStaticScene) {
   FakeCamera cam = dip_camera({3000.0, 6.0});
   LadderSearchController c(kLimits);
