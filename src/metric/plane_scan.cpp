@@ -219,12 +219,6 @@ NAE_AVX512 inline Taps512 load_taps512(const std::uint8_t* p) {
           _mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 1))),
           _mm512_cvtepu8_epi16(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 2)))};
 }
-// Masked-off bytes are not read (no fault past the end of the row) and load as 0.
-NAE_AVX512 inline Taps512 load_taps512_masked(const std::uint8_t* p, __mmask32 valid) {
-  return {_mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p)),
-          _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p + 1)),
-          _mm512_cvtepu8_epi16(_mm256_maskz_loadu_epi8(valid, p + 2))};
-}
 NAE_AVX512 inline void sobel512(const Taps512& a, const Taps512& b, const Taps512& c, __m512i& gx,
                                 __m512i& gy) {
   const __m512i right = _mm512_add_epi16(_mm512_add_epi16(a.r, c.r), _mm512_add_epi16(b.r, b.r));
