@@ -461,13 +461,13 @@ bool LadderSearchController::past_best(const Point& last) const {
 void LadderSearchController::end_ladder(ControllerOutput* out) {
   const Point& b = *best_point();
   const double other = first_stops_ - direction_ * params_.rung_stops;
-  // No rung the metric could rank (a low-contrast scene whose edges pass the gamma cut
-  // only when bright): the invalid rungs' order says only how near the target mean they
-  // are, so the rankable brightness may equally lie on the side the ladder did not visit.
-  const bool none_rankable = !b.valid;
-  if (!reversed_ && (std::fabs(b.stops - first_stops_) < kSameStops || none_rankable) &&
-      other >= -kSameStops && other <= split_.max_stops() + kSameStops && probes_ < params_.max_probes) {
-    // The best rung is the first: the peak may lie on the side the ladder did not visit.
+  // The peak may lie on the side the ladder did not visit when the best rung is the
+  // first, or when no rung could be ranked (a low-contrast scene whose edges pass the
+  // gamma cut only when bright): invalid rungs are ordered only by how near the target
+  // mean they are.
+  const bool first_is_best = std::fabs(b.stops - first_stops_) < kSameStops;
+  if (!reversed_ && (first_is_best || !b.valid) && other >= -kSameStops &&
+      other <= split_.max_stops() + kSameStops && probes_ < params_.max_probes) {
     reversed_ = true;
     ++leg_;
     direction_ = -direction_;

@@ -1,5 +1,6 @@
 // Scene-change watch for a controller holding a converged setting (docs/algorithm.md
-// "2.7 Scene changes"; both the Nelder-Mead and the ladder search hold through it).  The first reference_frames frames at the held setting give the reference mean,
+// "2.7 Scene changes"; both the Nelder-Mead and the ladder search hold through it).
+// The first reference_frames frames at the held setting give the reference mean,
 // score and score spread; then the averages over the last change_frames frames are
 // compared with it: a mean moved by more than change_mean (8-bit code values), or a score
 // moved by more than max(change_score x max(1, |reference|), 4 standard errors of the

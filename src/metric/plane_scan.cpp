@@ -99,26 +99,29 @@ inline bool uniform16(const std::uint16_t* k) {
 #endif
 }
 
+// 16 pixels into the four sub-histograms h4[0..1023].  Four sub-histograms break
+// the store-to-load dependency on runs of equal values; flat runs (test patterns,
+// clipped areas) are counted 16 pixels per increment.
+inline void histogram16(const std::uint8_t* __restrict p, std::uint32_t* __restrict h4) {
+  if (uniform16(p)) {
+    h4[p[0]] += 16;
+    return;
+  }
+  for (int j = 0; j < 16; j += 4) {
+    ++h4[p[j]];
+    ++h4[256 + p[j + 1]];
+    ++h4[512 + p[j + 2]];
+    ++h4[768 + p[j + 3]];
+  }
+}
+
 void histogram_row(const std::uint8_t* __restrict p, int w, std::uint32_t* __restrict h4) {
-  // Four sub-histograms break the store-to-load dependency on runs of equal values;
-  // flat runs (test patterns, clipped areas) are counted 16 pixels per increment.
   std::uint32_t* h0 = h4;
   std::uint32_t* h1 = h4 + 256;
   std::uint32_t* h2 = h4 + 512;
   std::uint32_t* h3 = h4 + 768;
   int x = 0;
-  for (; x + 16 <= w; x += 16) {
-    if (uniform16(p + x)) {
-      h0[p[x]] += 16;
-      continue;
-    }
-    for (int j = x; j < x + 16; j += 4) {
-      ++h0[p[j]];
-      ++h1[p[j + 1]];
-      ++h2[p[j + 2]];
-      ++h3[p[j + 3]];
-    }
-  }
+  for (; x + 16 <= w; x += 16) histogram16(p + x, h4);
   for (; x + 4 <= w; x += 4) {
     ++h0[p[x]];
     ++h1[p[x + 1]];
@@ -612,18 +615,7 @@ NAE_AVX2 void column_terms_avx2(const std::uint8_t* a, const std::uint8_t* b, co
                                 std::uint32_t* h4) {
   int x = 0;
   for (; x + 16 <= w; x += 16) {
-    if (h4) {
-      if (uniform16(b + x)) {
-        h4[b[x]] += 16;
-      } else {
-        for (int j = x; j < x + 16; j += 4) {
-          ++h4[b[j]];
-          ++h4[256 + b[j + 1]];
-          ++h4[512 + b[j + 2]];
-          ++h4[768 + b[j + 3]];
-        }
-      }
-    }
+    if (h4) histogram16(b + x, h4);
     const __m256i va = _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + x)));
     const __m256i vb = _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + x)));
     const __m256i vc = _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c + x)));
@@ -851,6 +843,9 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
     // The noise sums ride along with the bracket when an AVX2/AVX-512 row kernel runs.
     const bool fused = bracket && bracket->want_sums && simd >= 2;
     if (bracket) bracket->has_sums = fused;
+    // The fused AVX2 kernel counts the centre row's histogram itself (at AVX-512 that
+    // did not pay: the histogram is a pass of its own there).
+    const bool row_hist_fused = fused && simd == 2;
     std::uint32_t* sample4 = nullptr;
     if (spec.key_sample) {
       scratch.sample4.assign(4 * kSampleBins, 0u);
@@ -864,9 +859,6 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
       const std::uint8_t* r0 = src.get(y - 1);
       const std::uint8_t* r1 = src.get(y);
       const std::uint8_t* r2 = src.get(y + 1);
-      // The fused AVX2 kernel counts the centre row itself (at AVX-512 that did
-      // not pay: the histogram is a pass of its own there).
-      const bool row_hist_fused = fused && simd == 2;
       if (h4) {
         if (y == 1) histogram_row(r0, w, h4);
         if (!row_hist_fused) histogram_row(r1, w, h4);
