@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cstddef>
 #include <cstdlib>
+#include <cstring>
 
 // Table lookups the vectoriser would turn into emulated gathers stay scalar.
 #if defined(__GNUC__) && !defined(__clang__)
@@ -99,12 +100,25 @@ inline bool uniform16(const std::uint16_t* k) {
 #endif
 }
 
-// 16 pixels into the four sub-histograms h4[0..1023].  Four sub-histograms break
-// the store-to-load dependency on runs of equal values; flat runs (test patterns,
-// clipped areas) are counted 16 pixels per increment.
-inline void histogram16(const std::uint8_t* __restrict p, std::uint32_t* __restrict h4) {
+// The two bytes at p as one pair-table index.  Either byte order works: the fold
+// counts an entry for both of its bytes.
+inline std::uint32_t pair_index(const std::uint8_t* p) {
+  std::uint16_t w;
+  std::memcpy(&w, p, sizeof w);
+  return w;
+}
+
+// 16 pixels into an IntensityCounter's bins: a flat run as one increment into
+// the sub-histograms h4[0..1023], else 8 pair increments (pairs, in pair mode)
+// or 16 sub-histogram ones.
+inline void histogram16(const std::uint8_t* __restrict p, std::uint32_t* __restrict h4,
+                        std::uint32_t* __restrict pairs) {
   if (uniform16(p)) {
     h4[p[0]] += 16;
+    return;
+  }
+  if (pairs) {
+    for (int j = 0; j < 16; j += 2) ++pairs[pair_index(p + j)];
     return;
   }
   for (int j = 0; j < 16; j += 4) {
@@ -115,13 +129,14 @@ inline void histogram16(const std::uint8_t* __restrict p, std::uint32_t* __restr
   }
 }
 
-void histogram_row(const std::uint8_t* __restrict p, int w, std::uint32_t* __restrict h4) {
+void histogram_row(const std::uint8_t* __restrict p, int w, std::uint32_t* __restrict h4,
+                   std::uint32_t* __restrict pairs) {
   std::uint32_t* h0 = h4;
   std::uint32_t* h1 = h4 + 256;
   std::uint32_t* h2 = h4 + 512;
   std::uint32_t* h3 = h4 + 768;
   int x = 0;
-  for (; x + 16 <= w; x += 16) histogram16(p + x, h4);
+  for (; x + 16 <= w; x += 16) histogram16(p + x, h4, pairs);
   for (; x + 4 <= w; x += 4) {
     ++h0[p[x]];
     ++h1[p[x + 1]];
@@ -612,10 +627,10 @@ void bin_selected(const std::uint16_t* out_k, const std::uint16_t* out_v, std::s
 // not three times per pixel, leaves the AVX2 kernel fewer widening loads and adds.
 NAE_AVX2 void column_terms_avx2(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c,
                                 int w, std::int16_t* s, std::int16_t* d, std::int16_t* v,
-                                std::uint32_t* h4) {
+                                std::uint32_t* h4, std::uint32_t* pairs) {
   int x = 0;
   for (; x + 16 <= w; x += 16) {
-    if (h4) histogram16(b + x, h4);
+    if (h4) histogram16(b + x, h4, pairs);
     const __m256i va = _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + x)));
     const __m256i vb = _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(b + x)));
     const __m256i vc = _mm256_cvtepu8_epi16(_mm_loadu_si128(reinterpret_cast<const __m128i*>(c + x)));
@@ -641,13 +656,13 @@ NAE_AVX2 inline __m256i load16(const std::int16_t* p) {
 // column not processed.
 NAE_AVX2 __attribute__((target("popcnt"))) int sobel_bracket_row_avx2(
     const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c, int iw,
-    std::uint16_t* keys, KeyBracket& kb, std::uint32_t* h4) {
+    std::uint16_t* keys, KeyBracket& kb, std::uint32_t* h4, std::uint32_t* pairs) {
   const int w = iw + 2;
   kb.col_terms.resize(3 * static_cast<std::size_t>(w));
   std::int16_t* s = kb.col_terms.data();
   std::int16_t* d = s + w;
   std::int16_t* v = d + w;
-  column_terms_avx2(a, b, c, w, s, d, v, h4);
+  column_terms_avx2(a, b, c, w, s, d, v, h4, pairs);
   // Keys are compared as signed int16 after ^ 0x8000 (no unsigned compare in AVX2).
   const __m256i bias = _mm256_set1_epi16(static_cast<short>(0x8000));
   const __m256i lo_v = _mm256_set1_epi16(static_cast<short>(kb.lo ^ 0x8000u));
@@ -814,21 +829,48 @@ NAE_AVX512 void sobel_bracket_row_avx512(const std::uint8_t* a, const std::uint8
 
 }  // namespace
 
+void IntensityCounter::begin(std::size_t pixels) {
+  single_.assign(1024, 0u);
+  pairs_ = pixels >= kPairMinPixels;
+  if (pairs_ && table_.empty()) table_.assign(65536, 0u);
+}
+
+void IntensityCounter::finish(std::uint32_t* out) {
+  for (int k = 0; k < 256; ++k)
+    out[k] += single_[k] + single_[k + 256] + single_[k + 512] + single_[k + 768];
+  if (!pairs_) return;
+  // Entry (hi << 8 | lo) counts one pixel of value hi and one of value lo.
+  std::uint32_t lo_sums[256] = {};
+  for (int hi = 0; hi < 256; ++hi) {
+    std::uint32_t* row = table_.data() + 256 * hi;
+    std::uint32_t row_sum = 0;
+    for (int lo = 0; lo < 256; ++lo) {
+      lo_sums[lo] += row[lo];
+      row_sum += row[lo];
+    }
+    out[hi] += row_sum;
+    std::memset(row, 0, 256 * sizeof *row);
+  }
+  for (int k = 0; k < 256; ++k) out[k] += lo_sums[k];
+}
+
 void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratch, int simd) {
   simd = std::min(simd, best_simd_level());
   if (!v.valid()) return;
   const int w = v.width;
   const int h = v.height;
-  std::uint32_t* h4 = nullptr;
+  std::uint32_t* h4 = nullptr;     // the sub-histograms (flat runs in pair mode)
+  std::uint32_t* pairs = nullptr;  // the pair table in pair mode
   if (spec.intensity_hist) {
-    scratch.hist4.assign(1024, 0u);
-    h4 = scratch.hist4.data();
+    scratch.intensity.begin(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
+    h4 = scratch.intensity.single();
+    if (scratch.intensity.pairs()) pairs = scratch.intensity.pair_table();
   }
   RowSource src(v, scratch);
   const bool sobel = (spec.lut && spec.cell_sums) || spec.key_hist || spec.key_sample || spec.bracket;
   if (w < 3 || h < 3 || !sobel) {
     if (h4)
-      for (int y = 0; y < h; ++y) histogram_row(src.get(y), w, h4);
+      for (int y = 0; y < h; ++y) histogram_row(src.get(y), w, h4, pairs);
   } else {
     const int iw = w - 2;
     scratch.keys.resize(static_cast<std::size_t>(iw));
@@ -860,9 +902,9 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
       const std::uint8_t* r1 = src.get(y);
       const std::uint8_t* r2 = src.get(y + 1);
       if (h4) {
-        if (y == 1) histogram_row(r0, w, h4);
-        if (!row_hist_fused) histogram_row(r1, w, h4);
-        if (y == h - 2) histogram_row(r2, w, h4);
+        if (y == 1) histogram_row(r0, w, h4, pairs);
+        if (!row_hist_fused) histogram_row(r1, w, h4, pairs);
+        if (y == h - 2) histogram_row(r2, w, h4, pairs);
       }
       if (!map && !spec.key_hist && !bracket && !sample) continue;
 #if defined(NAE_HAVE_AVX2_KERNELS)
@@ -875,7 +917,8 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
         }
 #endif
         if (done < iw) {
-          done = sobel_bracket_row_avx2(r0, r1, r2, iw, keys, *bracket, row_hist_fused ? h4 : nullptr);
+          done = sobel_bracket_row_avx2(r0, r1, r2, iw, keys, *bracket, row_hist_fused ? h4 : nullptr,
+                                        pairs);
           sobel_bracket_tail(r0, r1, r2, done, iw, keys, *bracket);
         }
       } else
@@ -897,10 +940,7 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
       }
     }
   }
-  if (h4) {
-    for (int k = 0; k < 256; ++k)
-      spec.intensity_hist[k] += h4[k] + h4[k + 256] + h4[k + 512] + h4[k + 768];
-  }
+  if (h4) scratch.intensity.finish(spec.intensity_hist);
   if (spec.key_sample && !scratch.sample4.empty()) {
     const std::uint32_t* s4 = scratch.sample4.data();
     for (std::uint32_t k = 0; k < kSampleBins; ++k)

@@ -3,6 +3,7 @@
 // public interface; see docs/algorithm.md for the formulas.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -91,11 +92,37 @@ struct KeyBracket {
   void reset(std::uint32_t lo_key, std::uint32_t hi_key);
 };
 
+// The 256-bin intensity histogram, counted in one of two ways.  Its scattered
+// increments (about one per cycle) bound it, so a large frame counts pixel
+// *pairs*: one increment per two pixels into a 65 536-bin table indexed by the
+// two bytes, folded into 256 bins at the end.  Folding and clearing the 256 KB
+// table is a fixed cost per frame; below about 2^17 pixels it outweighs the
+// saving (docs/benchmarks.md, session 10), and those frames use four 256-bin
+// sub-histograms (against store-to-load stalls on runs of equal values).  Flat
+// 16-pixel runs go to one bin in either mode.
+class IntensityCounter {
+ public:
+  static constexpr std::size_t kPairMinPixels = std::size_t{1} << 17;
+
+  // Starts a count; pairs are used from kPairMinPixels pixels.
+  void begin(std::size_t pixels);
+  bool pairs() const { return pairs_; }
+  std::uint32_t* single() { return single_.data(); }  // 4 x 256 sub-histograms
+  std::uint32_t* pair_table() { return table_.data(); }  // 65 536, only in pair mode
+  // Adds the 256 folded bins to out and leaves the table zeroed for the next count.
+  void finish(std::uint32_t* out);
+
+ private:
+  bool pairs_ = false;
+  std::vector<std::uint32_t> single_;
+  std::vector<std::uint32_t> table_;  // all zero between counts
+};
+
 struct Scratch {
   std::vector<std::uint8_t> rows;      // 3 packed rows for strided views
   std::vector<std::uint16_t> keys;     // one row of keys
   std::vector<std::uint16_t> picked;   // keys of one grid cell selected for the LUT
-  std::vector<std::uint32_t> hist4;    // 4 x 256 intensity sub-histograms
+  IntensityCounter intensity;          // the intensity histogram of a scan
   std::vector<std::uint32_t> sample4;  // 4 x kSampleBins key sample sub-histograms
 };
 

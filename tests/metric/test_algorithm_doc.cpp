@@ -26,6 +26,7 @@
 #include "control/response_watch.hpp"
 #include "metric/hold_watch.hpp"
 #include "metric/pca_noise_estimator.hpp"
+#include "metric/plane_scan.hpp"
 #include "metric/quality_metric.hpp"
 #include "sim/camera_simulator.hpp"
 
@@ -145,6 +146,9 @@ std::map<std::string, Registry> registries() {
                            {"kAutoHoldIntervalMin", num(kAutoHoldIntervalMin)},
                            {"kAutoHoldIntervalMax", num(kAutoHoldIntervalMax)},
                            {"kMetricCostSamples", num(MetricCost::kMetricCostSamples)}};
+  // The pair-table threshold of the intensity histogram (plane_scan.hpp), prose only.
+  r["IntensityCounter"] = {
+      {"kPairMinPixels", num(static_cast<double>(detail::IntensityCounter::kPairMinPixels))}};
   {
     const ResponseWatchParams d;
     r["ResponseWatchParams"] = {

@@ -170,6 +170,64 @@ TEST(Kernels, NoiseSumsMatchBruteForce) {
   }
 }
 
+
+// The intensity histogram against a plain count, in both of IntensityCounter's
+// modes (sub-histograms below kPairMinPixels, the pair table from there), at
+// every level and through each path that counts it: the histogram-only scan,
+// the key pass and the fused bracket pass (AVX2 counts in its column loop).
+// Odd widths leave a pixel without a pair partner; flat runs take the one-bin
+// shortcut; a second scan with the same scratch checks the table was cleared.
+TEST(Kernels, IntensityHistogramCountsEveryPixel) {
+  struct Size {
+    int w, h;
+  };
+  const std::size_t pair_min = detail::IntensityCounter::kPairMinPixels;
+  ASSERT_LT(std::size_t{362} * 362, pair_min);
+  ASSERT_GE(std::size_t{64} * 2050, pair_min);
+  // Below, just above (odd width) and just above (narrow) kPairMinPixels = 2^17.
+  for (const Size s : {Size{9, 7}, Size{362, 362}, Size{1025, 129}, Size{64, 2050}}) {
+    const bool pair_mode = static_cast<std::size_t>(s.w) * s.h >= pair_min;
+    for (unsigned seed : {3u, 4u}) {
+      Plane p = random_plane(s.w, s.h, seed);
+      // Flat runs, an alternating two-value run and a clipped band.
+      for (int y = 0; y < s.h; y += 3)
+        for (int x = 0; x < s.w; ++x) p.at(x, y) = y % 2 ? 255 : static_cast<std::uint8_t>(x % 2 ? 7 : 200);
+      for (int x = 0; x < s.w / 2; ++x) p.at(x, s.h / 2) = 0;
+      std::vector<std::uint32_t> expect(256, 0);
+      for (std::uint8_t v : p.px) ++expect[v];
+      // The same pixels through a strided view (rows gathered into the ring).
+      const int stride = s.w + 5;
+      std::vector<std::uint8_t> padded(static_cast<std::size_t>(stride) * s.h, 99);
+      for (int y = 0; y < s.h; ++y)
+        std::copy(p.px.begin() + static_cast<std::ptrdiff_t>(y) * s.w,
+                  p.px.begin() + static_cast<std::ptrdiff_t>(y + 1) * s.w,
+                  padded.begin() + static_cast<std::ptrdiff_t>(y) * stride);
+      const ImageView views[] = {p.view(), ImageView(padded.data(), s.w, s.h, stride, 1)};
+      for (int level : {0, 1, 2, 3}) {
+        detail::Scratch scratch;
+        for (int path = 0; path < 3; ++path)
+          for (const ImageView& v : views) {
+            std::vector<std::uint32_t> ih(256, 0), kh(detail::kKeyCount, 0);
+            detail::GradientScan spec;
+            spec.intensity_hist = ih.data();
+            detail::KeyBracket kb;
+            if (path == 1) spec.key_hist = kh.data();
+            if (path == 2) {
+              kb.want_sums = true;
+              kb.tau_low = 15;
+              kb.tau_high = 235;
+              kb.reset(100, 400);
+              spec.bracket = &kb;
+            }
+            detail::scan_gradient(v, spec, scratch, level);
+            EXPECT_EQ(scratch.intensity.pairs(), pair_mode) << s.w << "x" << s.h;
+            ASSERT_EQ(ih, expect) << s.w << "x" << s.h << " seed " << seed << " level " << level
+                                  << " path " << path << " stride " << v.row_stride;
+          }
+      }
+    }
+  }
+}
 TEST(ImageOps, DownscaleBoxMeansAndStrides) {
   Plane p(5, 4);
   for (int y = 0; y < 4; ++y)
