@@ -55,7 +55,11 @@ bool SceneWatch::add(double score, double mean) {
   const double score_error =
       4.0 * ref_sd_ * std::sqrt(1.0 / ref_count_ + 1.0 / static_cast<double>(window_.size()));
   const double threshold = std::max(params_.change_score * std::max(1.0, std::fabs(ref_score_)), score_error);
-  const bool score_moved = std::fabs(window_score() - ref_score_) > threshold;
+  // The window's median score: one odd frame (the metric's validity flipping on a
+  // dim frame, a frame scored on a lucky or unlucky noise estimate) stays in
+  // change_frames consecutive windows, and with their mean it alone would restart
+  // the search on a static scene.
+  const bool score_moved = std::fabs(window_score_median() - ref_score_) > threshold;
   change_windows_ = (full && (mean_moved || score_moved)) ? change_windows_ + 1 : 0;
   return change_windows_ >= params_.change_frames;
 }
@@ -64,6 +68,15 @@ double SceneWatch::window_score() const {
   double s = 0.0;
   for (const auto& w : window_) s += w.first;
   return window_.empty() ? 0.0 : s / static_cast<double>(window_.size());
+}
+
+double SceneWatch::window_score_median() const {
+  if (window_.empty()) return 0.0;
+  double v[64];  // change_frames <= 64
+  std::size_t n = 0;
+  for (const auto& w : window_) v[n++] = w.first;
+  std::sort(v, v + n);
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 double SceneWatch::window_mean() const {

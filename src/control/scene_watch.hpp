@@ -1,10 +1,10 @@
 // Scene-change watch for a controller holding a converged setting (docs/algorithm.md
 // "2.7 Scene changes"; both the Nelder-Mead and the ladder search hold through it).
 // The first reference_frames frames at the held setting give the reference mean,
-// score and score spread; then the averages over the last change_frames frames are
-// compared with it: a mean moved by more than change_mean (8-bit code values), or a score
-// moved by more than max(change_score x max(1, |reference|), 4 standard errors of the
-// difference), in change_frames consecutive windows is a scene change.
+// score and score spread; then the last change_frames frames are compared with it:
+// their average mean moved by more than change_mean (8-bit code values), or their
+// median score moved by more than max(change_score x max(1, |reference|), 4 standard
+// errors of the difference), in change_frames consecutive windows is a scene change.
 #pragma once
 
 #include <deque>
@@ -40,6 +40,7 @@ class SceneWatch {
   double reference_sum_sq_dev() const;
   // Averages over the current window (the frames after the change, once it fired).
   double window_score() const;
+  double window_score_median() const;  // what the score test compares
   double window_mean() const;
   unsigned window_size() const { return static_cast<unsigned>(window_.size()); }
   const SceneWatchParams& params() const { return params_; }

@@ -75,6 +75,29 @@ TEST(SceneWatch, IgnoresNoiseFiresOnAMeanStep) {
   EXPECT_NEAR(w.window_mean(), 160.0, 1e-9);
 }
 
+// A dim static frame whose score is sometimes invalid (no pixel above the gradient
+// cut on that frame's noise: analogpattern_by_Peter_Nerlich from lomiri-wallpapers at
+// 160x120, 425 us / 0 dB, score -0.6 with one frame of -341.9 in 30) must not restart
+// the search: the odd frame sits in change_frames consecutive windows.  A change that
+// persists still fires, within change_frames + 2 frames.
+TEST(SceneWatch, OneOddFrameIsNotASceneChange) {
+  SceneWatch w;
+  w.start();
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0.0, 0.02);
+  for (int i = 0; i < 8; ++i) ASSERT_FALSE(w.add(-0.6 + g(rng), 41.5));
+  ASSERT_TRUE(w.has_reference());
+  for (int i = 0; i < 200; ++i) {
+    const bool odd = i % 20 == 7;  // one frame in 20, apart from each other
+    ASSERT_FALSE(w.add(odd ? -341.9 : -0.6 + g(rng), 41.5)) << i;
+  }
+  int fired_after = -1;
+  for (int i = 0; i < 10 && fired_after < 0; ++i)
+    if (w.add(-1.6 + g(rng), 41.5)) fired_after = i + 1;
+  EXPECT_GT(fired_after, 0);
+  EXPECT_LE(fired_after, static_cast<int>(w.params().change_frames) + 2);
+}
+
 // Issue 15's desk scene, analytically, over the total exposure b (stops above 100 us /
 // 0 dB): a lamp keeps the frame usable at 200 us (b = 1), where the score has a small
 // local peak; it then falls with exposure (the masked noise estimate grows faster than
