@@ -77,9 +77,9 @@ TEST(SceneWatch, IgnoresNoiseFiresOnAMeanStep) {
 
 // A dim static frame whose score is sometimes invalid (no pixel above the gradient
 // cut on that frame's noise: analogpattern_by_Peter_Nerlich from lomiri-wallpapers at
-// 160x120, 425 us / 0 dB, score -0.6 with one frame of -341.9 in 30) must not restart
-// the search: the odd frame sits in change_frames consecutive windows.  A change that
-// persists still fires, within change_frames + 2 frames.
+// 160x120, 425 us / 0 dB, score about -0.6 with one frame of -341.9 among 25) must not
+// restart the search: the odd frame sits in change_frames consecutive windows.  A
+// change that persists still fires, within change_frames + 2 frames.
 TEST(SceneWatch, OneOddFrameIsNotASceneChange) {
   SceneWatch w;
   w.start();
