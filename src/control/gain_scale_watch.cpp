@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "control/median.hpp"
+
 namespace nae {
 
 bool GainScaleWatchParams::valid() const {
@@ -93,9 +95,7 @@ void GainScaleWatch::recompute() {
   }
   if (estimates_.size() < p_.estimates_needed) return;
   std::vector<double> sorted = estimates_;
-  std::sort(sorted.begin(), sorted.end());
-  const std::size_t n = sorted.size();
-  const double median = n % 2 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
+  const double median = median_in_place(sorted.data(), sorted.size());
   const auto close = std::count_if(sorted.begin(), sorted.end(), [&](double v) {
     return std::fabs(v - median) <= 0.5 * p_.agreement * median;
   });

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "control/median.hpp"
+
 namespace nae {
 
 std::string SceneWatchParams::validate() const {
@@ -71,12 +73,10 @@ double SceneWatch::window_score() const {
 }
 
 double SceneWatch::window_score_median() const {
-  if (window_.empty()) return 0.0;
   double v[64];  // change_frames <= 64
   std::size_t n = 0;
   for (const auto& w : window_) v[n++] = w.first;
-  std::sort(v, v + n);
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  return median_in_place(v, n);
 }
 
 double SceneWatch::window_mean() const {

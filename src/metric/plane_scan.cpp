@@ -864,7 +864,7 @@ void scan_gradient(const ImageView& v, const GradientScan& spec, Scratch& scratc
   if (spec.intensity_hist) {
     scratch.intensity.begin(static_cast<std::size_t>(w) * static_cast<std::size_t>(h));
     h4 = scratch.intensity.single();
-    if (scratch.intensity.pairs()) pairs = scratch.intensity.pair_table();
+    pairs = scratch.intensity.pair_table();
   }
   RowSource src(v, scratch);
   const bool sobel = (spec.lut && spec.cell_sums) || spec.key_hist || spec.key_sample || spec.bracket;

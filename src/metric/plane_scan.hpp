@@ -108,7 +108,8 @@ class IntensityCounter {
   void begin(std::size_t pixels);
   bool pairs() const { return pairs_; }
   std::uint32_t* single() { return single_.data(); }  // 4 x 256 sub-histograms
-  std::uint32_t* pair_table() { return table_.data(); }  // 65 536, only in pair mode
+  // 65 536 pair bins in pair mode, else nullptr.
+  std::uint32_t* pair_table() { return pairs_ ? table_.data() : nullptr; }
   // Adds the 256 folded bins to out and leaves the table zeroed for the next count.
   void finish(std::uint32_t* out);
 

@@ -195,7 +195,7 @@ TEST(Kernels, IntensityHistogramCountsEveryPixel) {
       for (int x = 0; x < s.w / 2; ++x) p.at(x, s.h / 2) = 0;
       std::vector<std::uint32_t> expect(256, 0);
       for (std::uint8_t v : p.px) ++expect[v];
-      // The same pixels through a strided view (rows gathered into the ring).
+      // The same pixels through a view whose row stride exceeds its width.
       const int stride = s.w + 5;
       std::vector<std::uint8_t> padded(static_cast<std::size_t>(stride) * s.h, 99);
       for (int y = 0; y < s.h; ++y)
