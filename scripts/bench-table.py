@@ -9,7 +9,8 @@ fraction of the sweep's range and of (sweep best - sweep median), runs within bo
 bounds of issue 15 (2 % and 10 %), the same against the re-scored best (fields *_rescored,
 nae-sim --bench-rescore-seeds), runs inside the [0.6, 1.6] brightness band after frame 10,
 the extreme mean ratios, runs that moved after converging and stale frames.  --misses also
-lists the runs outside a bound.  The figures in docs/benchmarks.md's issue-15 tables come
+lists the runs outside a bound and sorts the gap misses by what the sweep says of its best
+point (miss_reason below), one more row per (size, controller).  The figures in docs/benchmarks.md's issue-15 tables come
 from this script.
 """
 import json
@@ -18,6 +19,24 @@ import sys
 
 GAP_RANGE, GAP_MEDIAN = 0.02, 0.10
 BAND = (0.6, 1.6)
+# A sweep best whose frame mean is above the metric's tau_high (NoiseParams::tau_high in
+# src/metric/noise_estimator.hpp) is a mostly clipped frame.
+WHITE_MEAN = 235
+# nae-sim's best_neighbour_drop at or above 1: a grid neighbour of the best scores no better
+# than the sweep's median (a spike, or a cliff next to the best).
+CLIFF_DROP = 1.0
+REASONS = ("white best", "best at a cliff", "within when re-scored", "other")
+
+
+def miss_reason(run):
+    """Why a run outside the gap bounds may be: the first that applies of REASONS."""
+    if run.get("best_mean", 0.0) > WHITE_MEAN:
+        return REASONS[0]
+    if run.get("best_neighbour_drop", 0.0) >= CLIFF_DROP:
+        return REASONS[1]
+    if "gap_rescored" in run and within(run, "_rescored"):
+        return REASONS[2]
+    return REASONS[3]
 
 
 def within(run, suffix=""):
@@ -109,6 +128,15 @@ def main(argv):
     for size, controller in keys:
         print(row(size, controller, [r for r in runs if (r["size"], r["controller"]) == (size, controller)]))
     if "--misses" in argv:
+        print()
+        print("| size | controller | gap misses | " + " | ".join(REASONS) + " |")
+        print("|" + "---|" * (3 + len(REASONS)))
+        for size, controller in keys:
+            misses = [miss_reason(r) for r in runs
+                      if (r["size"], r["controller"]) == (size, controller) and not within(r)]
+            print(f"| {size} | {controller} | {len(misses)} | "
+                  + " | ".join(str(misses.count(reason)) for reason in REASONS) + " |")
+        print()
         for r in runs:
             rescored = "gap_rescored" in r
             bad = [name for name, ok in (("gaps", within(r)), ("re-scored gaps", not rescored or within(r, "_rescored")),
@@ -118,7 +146,8 @@ def main(argv):
                       f'{r["start_gain_db"]:.1f} dB: held {r["exposure_us"]:.0f} us / {r["gain_db"]:.1f} dB, '
                       f'gaps {pct(r["gap"])} / {pct(r["gap_vs_median"])}'
                       + (f', re-scored {pct(r["gap_rescored"])} / {pct(r["gap_vs_median_rescored"])}' if rescored else "")
-                      + f', mean ratio {r["mean_ratio_min"]:.2f}..{r["mean_ratio_max"]:.2f}; outside: {", ".join(bad)}')
+                      + f', mean ratio {r["mean_ratio_min"]:.2f}..{r["mean_ratio_max"]:.2f}; outside: {", ".join(bad)}'
+                      + ("" if within(r) else f" ({miss_reason(r)})"))
     return 0
 
 

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "control/median.hpp"
 #include "sim/random.hpp"
 
 namespace nae::sim {
@@ -130,7 +131,10 @@ SweepResult sweep_surface(const CameraSimulator& sim, QualityMetric& metric, con
   bool first = true;
   for (const SweepPoint& p : result.points) {
     if (any_valid && !p.valid) continue;
-    if (first || p.score > result.best.score) result.best = p;
+    if (first || p.score > result.best.score) {
+      result.best = p;
+      result.best_index = static_cast<std::size_t>(&p - result.points.data());
+    }
     result.min_score = first ? p.score : std::min(result.min_score, p.score);
     result.max_score = first ? p.score : std::max(result.max_score, p.score);
     first = false;
@@ -154,6 +158,35 @@ SweepPoint rescore_best(const CameraSimulator& sim, QualityMetric& metric, const
     if (i == 0 || p.score > best.score) best = p;
   }
   return best;
+}
+
+double median_valid_score(const SweepResult& sweep) {
+  std::vector<double> v;
+  for (const SweepPoint& p : sweep.points)
+    if (p.valid) v.push_back(p.score);
+  if (v.empty()) return sweep.min_score;
+  return median_in_place(v.data(), v.size());
+}
+
+double best_neighbour_drop(const SweepResult& sweep, double median_score) {
+  if (sweep.points.size() != static_cast<std::size_t>(sweep.exposures) * sweep.gains ||
+      sweep.best_index >= sweep.points.size())
+    return 0.0;
+  const double spread = sweep.best.score - median_score;
+  if (!(spread > 0.0)) return 0.0;
+  const long ne = sweep.exposures, ng = sweep.gains;
+  const long bi = static_cast<long>(sweep.best_index);
+  const long be = bi % ne, bg = bi / ne;
+  double drop = 0.0;
+  for (long dg = -1; dg <= 1; ++dg)
+    for (long de = -1; de <= 1; ++de) {
+      const long e = be + de, g = bg + dg;
+      if ((de == 0 && dg == 0) || e < 0 || e >= ne || g < 0 || g >= ng) continue;
+      const SweepPoint& p = sweep.points[static_cast<std::size_t>(g * ne + e)];
+      const bool unrankable = !p.valid && sweep.best.valid;
+      drop = std::max(drop, unrankable ? 1.0 : (sweep.best.score - p.score) / spread);
+    }
+  return drop;
 }
 
 }  // namespace nae::sim

@@ -72,6 +72,7 @@ struct SweepResult {
   unsigned exposures = 0;
   unsigned gains = 0;
   SweepPoint best;
+  std::size_t best_index = 0;  // of best in points
   double min_score = 0.0;  // over valid points (all points if none is valid)
   double max_score = 0.0;
 };
@@ -93,5 +94,17 @@ SweepPoint score_point(const CameraSimulator& sim, QualityMetric& metric, const 
 constexpr unsigned rescore_first_seed = 1000;
 SweepPoint rescore_best(const CameraSimulator& sim, QualityMetric& metric, const SweepResult& sweep,
                         unsigned candidates, unsigned seeds, PixelFormat format = PixelFormat::GRAY8);
+
+// Median score of the valid points (min_score when none is valid): the second yardstick of
+// issue 15, gap / (best - median).
+double median_valid_score(const SweepResult& sweep);
+
+// How the sweep's best sits on its surface: the largest score drop from it to one of its (up
+// to 8) grid neighbours, as a fraction of (best - median), an invalid neighbour counting as
+// below the median.  At 1 or more a setting one grid step away (about 18 % of exposure or 1 dB
+// on the default grid) is no better than a typical one: the best is a spike or stands at a
+// cliff of the surface, and a controller that keeps any margin from it misses the gap bounds.
+// Reporting only (docs/benchmarks.md, issue 15's miss analysis); 0 for a flat or empty sweep.
+double best_neighbour_drop(const SweepResult& sweep, double median_score);
 
 }  // namespace nae::sim

@@ -50,17 +50,11 @@ struct Tally {
   unsigned within_gaps_rescored = 0;
 };
 
-double median_valid_score(const nae::sim::SweepResult& truth) {
-  std::vector<double> v;
-  for (const auto& p : truth.points)
-    if (p.valid) v.push_back(p.score);
-  return v.empty() ? truth.min_score : percentile(v, 0.5);
-}
-
 // The sweep's figures of one scene: the truth the runs are measured against.
 struct Truth {
   nae::sim::SweepResult sweep;
   double median = 0.0;              // of valid points
+  double neighbour_drop = 0.0;      // best_neighbour_drop()
   nae::sim::SweepPoint rescored;    // rescore_best(); unset when rescore_seeds is 0
 };
 
@@ -184,6 +178,7 @@ int run_bench(const BenchOptions& o) {
     Truth truth;
     truth.sweep = sweep_surface(probe, metric, SweepGrid{});
     truth.median = median_valid_score(truth.sweep);
+    truth.neighbour_drop = best_neighbour_drop(truth.sweep, truth.median);
     if (o.rescore_seeds > 0)
       truth.rescored = rescore_best(probe, metric, truth.sweep, o.rescore_candidates, o.rescore_seeds);
     std::vector<ExposureGain> starts = o.fixed_starts;
@@ -243,7 +238,8 @@ int run_bench(const BenchOptions& o) {
                       num(f.held_rescored.score).c_str(), num(truth.rescored.value.exposure_us).c_str(),
                       num(truth.rescored.value.gain_db).c_str(), num(truth.rescored.score).c_str(),
                       num(f.gap_range_rescored).c_str(), num(f.gap_median_rescored).c_str());
-        std::printf("}\n");
+        std::printf(",\"best_mean\":%s,\"best_neighbour_drop\":%s}\n", num(truth.sweep.best.mean).c_str(),
+                    num(truth.neighbour_drop).c_str());
         std::fflush(stdout);
       }
     }

@@ -5,11 +5,12 @@ usage: sim_bench_test.py NAE_SIM BENCH_TABLE BENCHMARKS_MD
 
 Checks the per-run and summary fields, that the re-scored yardstick is there when asked
 for and absent with --bench-rescore-seeds 0, that its counts agree with the per-run gaps,
-that the table script counts the same runs the bench printed, and that the defaults
-docs/benchmarks.md quotes for the re-scoring are the bench's.
+that the table script counts the same runs the bench printed (its miss reasons included),
+and that the defaults docs/benchmarks.md quotes for the re-scoring are the bench's.
 """
 import json
 import math
+import os
 import re
 import subprocess
 import sys
@@ -44,11 +45,14 @@ def main():
     check([s["controller"] for s in summaries] == ["ladder", "mean"], "one summary per controller")
     for r in runs:
         check(finite_numbers(r), f"non-finite number in {r}")
-        for key in ("gap_rescored", "gap_vs_median_rescored", "best_score_rescored", "score_rescored"):
+        for key in ("gap_rescored", "gap_vs_median_rescored", "best_score_rescored", "score_rescored", "best_mean",
+                    "best_neighbour_drop"):
             check(key in r, f"{key} missing from a run")
         # The held setting is scored again on the re-scoring seeds, not copied from the
         # sweep's 3 seeds.
         check(r.get("score_rescored") != r["score"], "held score re-scored on the same seeds")
+        check(0.0 <= r.get("best_mean", -1) <= 255.0, f'best_mean {r.get("best_mean")} outside 0..255')
+        check(r.get("best_neighbour_drop", -1) >= 0.0, f'best_neighbour_drop {r.get("best_neighbour_drop")} < 0')
     for s in summaries:
         rs = [r for r in runs if r["controller"] == s["controller"]]
         within = sum(1 for r in rs if r["gap_rescored"] <= 0.02 and r["gap_vs_median_rescored"] <= 0.10)
@@ -83,7 +87,9 @@ def main():
         f.write(text)
     out = subprocess.run([sys.executable, table, path, "--misses"], capture_output=True, text=True, timeout=60)
     check(out.returncode == 0, f"bench-table exit {out.returncode}: {out.stderr.strip()}")
-    rows = [l for l in out.stdout.splitlines() if l.startswith("| 64x48 |")]
+    # The main table, then (after a blank line) the miss reasons, then the listed misses.
+    blocks = out.stdout.split("\n\n")
+    rows = [l for l in blocks[0].splitlines() if l.startswith("| 64x48 |")]
     check(len(rows) == 2, f"two table rows expected, got {len(rows)}")
     for row in rows:
         cells = [c.strip() for c in row.strip("|").split("|")]
@@ -91,6 +97,23 @@ def main():
         check(cells[2] == str(len(rs)), f"{cells[1]}: runs cell {cells[2]} != {len(rs)}")
         within = sum(1 for r in rs if r["gap"] <= 0.02 and r["gap_vs_median"] <= 0.10)
         check(cells[6] == f"**{within}**", f"{cells[1]}: within-both-gaps cell {cells[6]} != {within}")
+    # The miss reasons: one row per controller, counts that add up to its gap misses.
+    reason_rows = [l for l in (blocks[1] if len(blocks) > 1 else "").splitlines() if l.startswith("| 64x48 |")]
+    check(len(reason_rows) == 2, f"two miss-reason rows expected, got {len(reason_rows)}")
+    for row in reason_rows:
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        rs = [r for r in runs if r["controller"] == cells[1]]
+        misses = sum(1 for r in rs if not (r["gap"] <= 0.02 and r["gap_vs_median"] <= 0.10))
+        check(cells[2] == str(misses), f"{cells[1]}: gap misses cell {cells[2]} != {misses}")
+        check(sum(int(c) for c in cells[3:]) == misses, f"{cells[1]}: miss reasons do not add up: {row}")
+    # The white-frame threshold is the metric's tau_high.
+    header = os.path.join(os.path.dirname(os.path.abspath(table)), "..", "src", "metric", "noise_estimator.hpp")
+    with open(header) as f:
+        tau_high = re.search(r"int tau_high = (\d+);", f.read())
+    with open(table) as f:
+        white = re.search(r"^WHITE_MEAN = (\d+)$", f.read(), re.M)
+    check(tau_high is not None and white is not None and tau_high.group(1) == white.group(1),
+          "bench-table.py's WHITE_MEAN is not NoiseParams::tau_high")
     empty = subprocess.run([sys.executable, table, "/dev/null"], capture_output=True, text=True, timeout=60)
     check(empty.returncode != 0 and "no runs" in empty.stderr, "empty input is an error")
 
