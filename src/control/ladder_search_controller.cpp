@@ -30,6 +30,8 @@ std::string LadderSearchParams::validate() const {
   if (!std::isfinite(past_peak_mean_climbing) || !std::isfinite(past_peak_mean_descending) ||
       past_peak_mean_climbing < 0.0 || past_peak_mean_descending > 255.0)
     return "past_peak_mean_climbing and past_peak_mean_descending must be in [0, 255]";
+  if (!std::isfinite(min_mean_follow) || min_mean_follow < 0.0 || min_mean_follow > 1.0)
+    return "min_mean_follow must be in [0, 1]";
   if (!pos(drop_sds) || !pos(tie_sds)) return "drop_sds and tie_sds must be > 0";
   if (!pos(min_refine_stops)) return "min_refine_stops must be > 0";
   if (max_probes < 2) return "max_probes must be >= 2";
@@ -454,8 +456,12 @@ bool LadderSearchController::ladder_done(const Point& last) const {
 
 bool LadderSearchController::past_best(const Point& last) const {
   const Point& b = *best_point();
-  return direction_ > 0 ? last.mean() > std::max(params_.past_peak_mean_climbing, b.mean())
-                        : last.mean() < std::min(params_.past_peak_mean_descending, b.mean());
+  const bool beyond = direction_ > 0 ? last.mean() > std::max(params_.past_peak_mean_climbing, b.mean())
+                                     : last.mean() < std::min(params_.past_peak_mean_descending, b.mean());
+  if (!beyond) return false;
+  const double exposure_stops = std::fabs(last.stops - b.stops);
+  const double mean_stops = std::fabs(stops_to_mean(b.mean(), last.mean()));
+  return mean_stops >= params_.min_mean_follow * exposure_stops;
 }
 
 void LadderSearchController::end_ladder(ControllerOutput* out) {

@@ -58,6 +58,13 @@ struct LadderSearchParams {
   // faster than gradient and entropy at low exposure; clipping hiding noise when bright).
   double past_peak_mean_climbing = 128.0;  // mid-grey: clipping begins to cost gradient and entropy
   double past_peak_mean_descending = 140.0;
+  // A rung counts as past the best only when the frame's mean has moved from the best
+  // rung's by at least this fraction of what the exposure difference predicts through the
+  // 2.2 curve (stops_to_mean).  An unclipped frame follows the curve (1); a frame whose
+  // mean hardly moves is mostly clipped (white objects on black, pca_test1 from 9 ms /
+  // 21 dB), and its score says nothing of how far past the best brightness it lies.  0.5:
+  // half-way between following and not moving.  0 turns the test off.
+  double min_mean_follow = 0.5;
   // One rung this far below the best (standard errors of the difference) ends the ladder.
   // Large, because with one frame per rung a dip of about 2 standard errors plus one
   // frame's noise must not pass for the fall after the peak.

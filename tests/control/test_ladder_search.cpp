@@ -306,6 +306,57 @@ TEST(LadderSearch, FindsAnOptimumRightBelowTheClippingCliff) {
   }
 }
 
+// White objects on a black background (opencv-doc's pca_test1.jpg at 160x120 from 9 ms /
+// 21 dB): 45 % of the frame is 1000x brighter than the rest and clipped for the first
+// 3.7 stops below the start, so the mean falls only 135 -> 123 over 3 rungs while the score
+// dips from a local bump (amplified background texture) to 0.3 before it rises to the real
+// optimum where the objects are exposed (b = 5.3 stops above 100 us / 0 dB, mean about 90).
+// Those dim-looking rungs must not count as "past the best": their mean hardly moved.
+double clipped_objects_score(double u, double v) {
+  const double b = cliff_b(u, v);
+  return 0.3 + 0.17 * std::exp(-std::pow((b - 10.2) / 0.8, 2.0)) + 0.9 * std::exp(-std::pow((b - 5.3) / 0.7, 2.0)) -
+         0.1 * v;
+}
+
+FakeCamera clipped_objects_camera(ExposureGain start) {
+  FakeCamera cam(kLimits, start, 2);
+  cam.objective = clipped_objects_score;
+  cam.noise = 0.02;
+  cam.lamp_fraction = 0.45;
+  cam.lamp_ratio = 1000.0;
+  cam.brightness_scale = 0.0028426;  // mean 135 at the start's total exposure
+  return cam;
+}
+
+TEST(LadderSearch, DescendsThroughRungsWhoseMeanHardlyMoves) {
+  const ExposureGain start{9009.0, 20.9};
+  FakeCamera cam = clipped_objects_camera(start);
+  // The fixture's shape: three rungs below the start's lowest-gain point the mean has
+  // moved by under a quarter of what 3 stops predict, below mid-grey.
+  const ExposureGain first{33000.0, 20.9 - 20.0 * std::log10(33000.0 / 9009.0)};
+  const ExposureGain third{33000.0 / 8.0 * std::pow(10.0, first.gain_db / 20.0), 0.0};
+  ASSERT_NEAR(cam.mean_of(first), 135.0, 1.0);
+  ASSERT_LT(cam.mean_of(third), 140.0);
+  ASSERT_LT(std::fabs(stops_to_mean(cam.mean_of(first), cam.mean_of(third))), 0.25 * 3.0);
+  ASSERT_LT(clipped_objects_score(cam.u(third), cam.v(third)), clipped_objects_score(cam.u(first), cam.v(first)) - 0.1);
+
+  LadderSearchController c(kLimits);
+  const test::RunResult r = test::run(c, cam, 200, kLimits);
+  ASSERT_GT(r.frames_to_converge, 0);
+  EXPECT_LE(r.frames_to_converge, 30);
+  EXPECT_GT(clipped_objects_score(cam.u(c.best()), cam.v(c.best())), 1.2 - 0.05)
+      << "held " << c.best().exposure_us << " us " << c.best().gain_db << " dB";
+
+  // Without the test (min_mean_follow 0) the ladder ends in the dip and holds the bump.
+  LadderSearchParams off;
+  off.min_mean_follow = 0.0;
+  FakeCamera cam_off = clipped_objects_camera(start);
+  LadderSearchController c_off(kLimits, off);
+  test::run(c_off, cam_off, 200, kLimits);
+  EXPECT_LT(clipped_objects_score(cam_off.u(c_off.best()), cam_off.v(c_off.best())), 0.6)
+      << "the fixture no longer shows the failure: held " << c_off.best().exposure_us << " us";
+}
+
 TEST(LadderSearch, NeverUsesStaleFramesAndStaysInTheBox) {
   for (const unsigned delay : {1u, 2u, 4u}) {
     FakeCamera cam(kLimits, {150.0, 20.0}, delay);
@@ -363,6 +414,13 @@ TEST(LadderSearch, ValidatesParamsAndSelectsByName) {
   p = {};
   p.watch.change_frames = 0;
   EXPECT_NE(p.validate(), "");
+  for (const double follow : {-0.1, 1.1, std::nan("")}) {
+    p = {};
+    p.min_mean_follow = follow;
+    EXPECT_NE(p.validate(), "") << follow;
+  }
+  p.min_mean_follow = 0.0;
+  EXPECT_EQ(p.validate(), "");
   ASSERT_NE(make_controller("ladder"), nullptr);
   EXPECT_STREQ(make_controller("ladder")->name(), "ladder");
   EXPECT_STREQ(make_controller("ladder-search")->name(), "ladder");

@@ -121,6 +121,7 @@ std::map<std::string, Registry> registries() {
         {"usable_target_mean", num(d.usable_target_mean)},
         {"past_peak_mean_climbing", num(d.past_peak_mean_climbing)},
         {"past_peak_mean_descending", num(d.past_peak_mean_descending)},
+        {"min_mean_follow", num(d.min_mean_follow)},
         {"drop_sds", num(d.drop_sds)}, {"tie_sds", num(d.tie_sds)},
         {"falling_rungs", num(d.falling_rungs)}, {"beyond_rungs", num(d.beyond_rungs)},
         {"refine_probes", num(d.refine_probes)},
