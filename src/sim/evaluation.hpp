@@ -101,8 +101,8 @@ double median_valid_score(const SweepResult& sweep);
 
 // How the sweep's best sits on its surface: the largest score drop from it to one of its (up
 // to 8) grid neighbours, as a fraction of (best - median), an invalid neighbour counting as
-// below the median.  At 1 or more a setting one grid step away (about 18 % of exposure or 1 dB
-// on the default grid) is no better than a typical one: the best is a spike or stands at a
+// below the median.  At 1 or more a setting one grid step away (16 % of exposure or 1 dB on
+// the default grid) is no better than a typical one: the best is a spike or stands at a
 // cliff of the surface, and a controller that keeps any margin from it misses the gap bounds.
 // Reporting only (docs/benchmarks.md, issue 15's miss analysis); 0 for a flat or empty sweep.
 double best_neighbour_drop(const SweepResult& sweep, double median_score);
