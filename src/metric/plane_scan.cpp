@@ -20,6 +20,11 @@
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
+#elif defined(__ARM_NEON) && defined(__aarch64__)
+#include <arm_neon.h>
+// Level 1 on aarch64 (NEON is part of the base architecture): the 8-lane kernels of the
+// SSE2 level in NEON (Sobel keys, the bracket's counts, the noise pass).
+#define NAE_HAVE_NEON_KERNELS 1
 #endif
 // AVX2 kernels are compiled with a target attribute and picked at run time, so
 // the library still runs on any x86-64 (and builds on other architectures).
@@ -174,6 +179,102 @@ inline __m128i key32(__m128i m2) {
 }
 #endif
 
+#if defined(NAE_HAVE_NEON_KERNELS)
+// The SSE2 helpers in NEON: 8 pixels of one row as int16 at columns i, i+1, i+2.
+struct TapsNeon {
+  int16x8_t l, m, r;
+};
+inline TapsNeon load_taps_neon(const std::uint8_t* p) {
+  return {vreinterpretq_s16_u16(vmovl_u8(vld1_u8(p))), vreinterpretq_s16_u16(vmovl_u8(vld1_u8(p + 1))),
+          vreinterpretq_s16_u16(vmovl_u8(vld1_u8(p + 2)))};
+}
+inline void sobel_neon(const TapsNeon& a, const TapsNeon& b, const TapsNeon& c, int16x8_t& gx, int16x8_t& gy) {
+  const int16x8_t right = vaddq_s16(vaddq_s16(a.r, c.r), vaddq_s16(b.r, b.r));
+  const int16x8_t left = vaddq_s16(vaddq_s16(a.l, c.l), vaddq_s16(b.l, b.l));
+  const int16x8_t bottom = vaddq_s16(vaddq_s16(c.l, c.r), vaddq_s16(c.m, c.m));
+  const int16x8_t top = vaddq_s16(vaddq_s16(a.l, a.r), vaddq_s16(a.m, a.m));
+  gx = vsubq_s16(right, left);
+  gy = vsubq_s16(bottom, top);
+}
+// key_of() on 4 int32 m2: min(m2, 32768 + ((m2 - 32768) >> 6)), as key32.
+inline uint32x4_t key_neon(int32x4_t m2) {
+  const int32x4_t off = vdupq_n_s32(static_cast<int>(kKeyExact));
+  const int32x4_t t = vaddq_s32(vshrq_n_s32(vsubq_s32(m2, off), kKeyShift), off);
+  return vreinterpretq_u32_s32(vminq_s32(m2, t));
+}
+// Immerkaer's |I * M| (eq. 5) of 8 pixels; at most 16 * 255, so int16 holds it.
+inline int16x8_t immerkaer_neon(const TapsNeon& a, const TapsNeon& b, const TapsNeon& c) {
+  const int16x8_t va = vsubq_s16(vaddq_s16(a.l, a.r), vaddq_s16(a.m, a.m));
+  const int16x8_t vb = vsubq_s16(vaddq_s16(b.l, b.r), vaddq_s16(b.m, b.m));
+  const int16x8_t vc = vsubq_s16(vaddq_s16(c.l, c.r), vaddq_s16(c.m, c.m));
+  return vabsq_s16(vsubq_s16(vaddq_s16(va, vc), vaddq_s16(vb, vb)));
+}
+
+// sobel_keys for the 8-column blocks of [0, iw); returns the first column left.
+int sobel_keys_neon(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c, int iw,
+                    std::uint16_t* keys) {
+  int i = 0;
+  for (; i + 8 <= iw; i += 8) {
+    int16x8_t gx, gy;
+    sobel_neon(load_taps_neon(a + i), load_taps_neon(b + i), load_taps_neon(c + i), gx, gy);
+    const int32x4_t lo = vmlal_s16(vmull_s16(vget_low_s16(gx), vget_low_s16(gx)), vget_low_s16(gy), vget_low_s16(gy));
+    const int32x4_t hi = vmlal_high_s16(vmull_high_s16(gx, gx), gy, gy);
+    // Keys are < 65536 (key_of(kMaxM2) = 64768): narrowing keeps them.
+    vst1q_u16(keys + i, vcombine_u16(vmovn_u32(key_neon(lo)), vmovn_u32(key_neon(hi))));
+  }
+  return i;
+}
+
+// The bracket's counts of keys < lo and == lo over the 8-key blocks of [0, n).
+int count_below_neon(const std::uint16_t* keys, int n, std::uint32_t lo, std::uint64_t& below,
+                     std::uint64_t& at_lo) {
+  const uint16x8_t lo_v = vdupq_n_u16(static_cast<std::uint16_t>(lo));
+  int i = 0;
+  while (i + 8 <= n) {
+    // uint16 lane counters gain at most 1 per step: flushed every 32768 steps.
+    uint16x8_t lt_acc = vdupq_n_u16(0), eq_acc = vdupq_n_u16(0);
+    for (int steps = 0; steps < 32768 && i + 8 <= n; ++steps, i += 8) {
+      const uint16x8_t k = vld1q_u16(keys + i);
+      lt_acc = vsubq_u16(lt_acc, vcltq_u16(k, lo_v));  // true lanes are 0xFFFF: +1
+      eq_acc = vsubq_u16(eq_acc, vceqq_u16(k, lo_v));
+    }
+    below += vaddlvq_u16(lt_acc);
+    at_lo += vaddlvq_u16(eq_acc);
+  }
+  return i;
+}
+
+// noise_row_sse2 in NEON (the same 16-bit exactness argument, kNoise16MaxThreshold).
+int noise_row_neon(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c, int iw,
+                   std::uint32_t thr16, int tl, int th, std::uint64_t& sum_out, std::uint64_t& cnt_out) {
+  const int16x8_t clamp = vdupq_n_s16(181);
+  const uint16x8_t thr = vdupq_n_u16(static_cast<std::uint16_t>(thr16));
+  const int16x8_t lo = vdupq_n_s16(static_cast<short>(tl - 1));
+  const int16x8_t hi = vdupq_n_s16(static_cast<short>(th + 1));
+  const uint16x8_t one = vdupq_n_u16(1);
+  int i = 0;
+  while (i + 8 <= iw) {
+    // uint32 lanes: at most 2 * 4080 per lane per step, flushed every 4096 steps.
+    uint32x4_t acc_sum = vdupq_n_u32(0), acc_cnt = vdupq_n_u32(0);
+    for (int steps = 0; steps < 4096 && i + 8 <= iw; ++steps, i += 8) {
+      const TapsNeon ta = load_taps_neon(a + i), tb = load_taps_neon(b + i), tc = load_taps_neon(c + i);
+      int16x8_t gx, gy;
+      sobel_neon(ta, tb, tc, gx, gy);
+      const uint16x8_t ax = vreinterpretq_u16_s16(vminq_s16(vabsq_s16(gx), clamp));
+      const uint16x8_t ay = vreinterpretq_u16_s16(vminq_s16(vabsq_s16(gy), clamp));
+      const uint16x8_t m2 = vmlaq_u16(vmulq_u16(ax, ax), ay, ay);  // <= 65522
+      const uint16x8_t take = vandq_u16(vcleq_u16(m2, thr), vandq_u16(vcgtq_s16(tb.m, lo), vcltq_s16(tb.m, hi)));
+      const uint16x8_t ar = vandq_u16(vreinterpretq_u16_s16(immerkaer_neon(ta, tb, tc)), take);
+      acc_sum = vpadalq_u16(acc_sum, ar);
+      acc_cnt = vpadalq_u16(acc_cnt, vandq_u16(take, one));
+    }
+    sum_out += vaddlvq_u32(acc_sum);
+    cnt_out += vaddlvq_u32(acc_cnt);
+  }
+  return i;
+}
+#endif
+
 #if defined(NAE_HAVE_AVX2_KERNELS)
 struct Taps256 {
   __m256i l, m, r;
@@ -285,7 +386,7 @@ int best_simd_level() {
     int best = (__builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512vbmi2")) ? 3
                : __builtin_cpu_supports("avx2")                                              ? 2
                                                                                              : 1;
-#elif defined(__SSE2__)
+#elif defined(__SSE2__) || defined(NAE_HAVE_NEON_KERNELS)
     int best = 1;
 #else
     int best = 0;
@@ -325,6 +426,8 @@ void sobel_keys(const std::uint8_t* __restrict a, const std::uint8_t* __restrict
                        _mm_xor_si128(_mm_packs_epi32(klo, khi), bias16));
     }
   }
+#elif defined(NAE_HAVE_NEON_KERNELS)
+  if (simd >= 1) i = sobel_keys_neon(a, b, c, iw, keys);
 #else
   (void)simd;
 #endif
@@ -558,6 +661,8 @@ void count_bracket_row(const std::uint16_t* __restrict keys, int n, KeyBracket& 
       at_lo += sum_u16(eq_acc);
     }
   }
+#elif defined(NAE_HAVE_NEON_KERNELS)
+  if (simd >= 1) i = count_below_neon(keys, n, lo, below, at_lo);
 #endif
   for (; i < n; ++i) {
     below += keys[i] < lo ? 1u : 0u;
@@ -1108,7 +1213,7 @@ NoiseSums scan_noise(const ImageView& v, std::uint32_t m2_max, int tau_low, int 
   if (!v.valid() || v.width < 3 || v.height < 3) return out;
   const int iw = v.width - 2;
   RowSource src(v, scratch);
-#if defined(__SSE2__)
+#if defined(__SSE2__) || defined(NAE_HAVE_NEON_KERNELS)
   // 16-bit lanes are exact for m2_max <= 32760 and for "no limit" (m2_max >=
   // the largest m2, whole-image Immerkaer): clamped m2 <= 65522 < 65535.
   const bool no_limit = m2_max >= kMaxM2;
@@ -1136,6 +1241,8 @@ NoiseSums scan_noise(const ImageView& v, std::uint32_t m2_max, int tau_low, int 
     if (level16 >= 1)
       i += noise_row_sse2(a + i, b + i, c + i, iw - i, thr16, tau_low, tau_high, out.sum_abs,
                           out.count);
+#elif defined(NAE_HAVE_NEON_KERNELS)
+    if (level16 >= 1) i = noise_row_neon(a, b, c, iw, thr16, tau_low, tau_high, out.sum_abs, out.count);
 #endif
     noise_row_scalar(a, b, c, i, iw, m2_max, tau_low, tau_high, out.sum_abs, out.count);
   }

@@ -6,12 +6,15 @@ metric_test_exe = executable('test_metric',
 test('metric', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300)
 # The same suite with the kernels capped at AVX2 and at SSE2: the levels this
 # machine's CPU would otherwise never run end to end (NAE_SIMD_LEVEL, plane_scan.cpp).
-# x86-64 only: elsewhere (aarch64) the scalar kernels are the only level.
+# On aarch64 level 1 is NEON; metric_scalar runs the scalar kernels end to end there.
 if host_machine.cpu_family() == 'x86_64'
   test('metric_avx2', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300,
     env: ['NAE_SIMD_LEVEL=2'])
   test('metric_sse2', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300,
     env: ['NAE_SIMD_LEVEL=1'])
+elif host_machine.cpu_family() == 'aarch64'
+  test('metric_scalar', metric_test_exe, protocol: 'gtest', suite: 'metric', timeout: 300,
+    env: ['NAE_SIMD_LEVEL=0'])
 endif
 
 # nae-score / nae-noise-eval on committed photos (tests/data) and bad files.
