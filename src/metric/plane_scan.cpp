@@ -440,9 +440,10 @@ void sobel_keys(const std::uint8_t* __restrict a, const std::uint8_t* __restrict
   }
 }
 
-#if defined(NAE_HAVE_AVX2_KERNELS)
+#if defined(NAE_HAVE_AVX2_KERNELS) || defined(NAE_HAVE_NEON_KERNELS)
 // pshufb controls that move the uint16 lanes selected by an 8-bit mask to the
-// front (left-pack), 4 KB: the AVX2 stand-in for AVX-512's vpcompressw.
+// front (left-pack), 4 KB: the AVX2 stand-in for AVX-512's vpcompressw (NEON's
+// tbl reads the same controls: 0x80 is out of range there too, so it gives 0).
 struct PackTable {
   alignas(16) std::uint8_t ctl[256][16];
   PackTable() {
@@ -459,7 +460,32 @@ struct PackTable {
   }
 };
 const PackTable kPackTable;
+#endif
 
+#if defined(NAE_HAVE_NEON_KERNELS)
+// select_keys_avx2 in NEON, 8 keys a step: appends the keys k with lo < k <= hi of
+// keys[0, n) to out (room for n + 8), in order.  Returns the number of keys read.
+int select_keys_neon(const std::uint16_t* keys, int n, std::uint32_t lo, std::uint32_t hi, std::uint16_t* out,
+                     std::size_t& m) {
+  const bool upper = hi < 0xFFFFu;
+  const uint16x8_t lo_v = vdupq_n_u16(static_cast<std::uint16_t>(lo));
+  const uint16x8_t hi_v = vdupq_n_u16(static_cast<std::uint16_t>(upper ? hi : 0xFFFFu));
+  alignas(16) static const std::uint16_t kLaneBits[8] = {1, 2, 4, 8, 16, 32, 64, 128};
+  const uint16x8_t bits = vld1q_u16(kLaneBits);
+  int i = 0;
+  for (; i + 8 <= n; i += 8) {
+    const uint16x8_t k = vld1q_u16(keys + i);
+    const uint16x8_t sel = vandq_u16(vcgtq_u16(k, lo_v), vcleq_u16(k, hi_v));
+    const unsigned mask = vaddvq_u16(vandq_u16(sel, bits));
+    const uint8x16_t ctl = vld1q_u8(kPackTable.ctl[mask]);
+    vst1q_u16(out + m, vreinterpretq_u16_u8(vqtbl1q_u8(vreinterpretq_u8_u16(k), ctl)));
+    m += static_cast<std::size_t>(__builtin_popcount(mask));
+  }
+  return i;
+}
+#endif
+
+#if defined(NAE_HAVE_AVX2_KERNELS)
 // Stores the uint16 lanes of v selected by mask8, left-packed, at out (16 bytes written).
 NAE_AVX2 inline void pack_store(std::uint16_t* out, __m128i v, unsigned mask8) {
   const __m128i ctl = _mm_load_si128(reinterpret_cast<const __m128i*>(kPackTable.ctl[mask8]));
@@ -536,12 +562,21 @@ std::size_t select_keys(const std::uint16_t* keys, int n, std::uint32_t lo, std:
   if (simd >= 3) i = select_keys_avx512(keys, n, lo, hi, out, m);
 #endif
   if (simd == 2) i = select_keys_avx2(keys, n, lo, hi, out, m);
+#elif defined(NAE_HAVE_NEON_KERNELS)
+  if (simd >= 1) i = select_keys_neon(keys, n, lo, hi, out, m);
 #else
   (void)simd;
 #endif
   select_keys_scalar(keys, i, n, lo, hi, out, m);
   return m;
 }
+
+// Lowest level with a vector select_keys: AVX2 on x86 (SSE2 has no byte shuffle), NEON.
+#if defined(NAE_HAVE_NEON_KERNELS)
+constexpr int kSelectMinLevel = 1;
+#else
+constexpr int kSelectMinLevel = 2;
+#endif
 
 // Sum of lut[keys[i]], i < n.  Below the gamma cut the LUT is 0, and in most
 // frames most keys are: only keys >= zero_below are looked up.  Not
@@ -550,7 +585,7 @@ std::size_t select_keys(const std::uint16_t* keys, int n, std::uint32_t lo, std:
 NAE_SCALAR_ONLY std::uint64_t lut_sum(const std::uint16_t* __restrict keys, int n, const std::uint16_t* __restrict lut,
                       std::uint32_t zero_below, std::uint16_t* __restrict picked, int simd) {
   std::uint64_t s0 = 0, s1 = 0;
-  if (zero_below == 0 || simd < 2) {
+  if (zero_below == 0 || simd < kSelectMinLevel) {
     int i = 0;
     for (; i + 2 <= n; i += 2) {
       s0 += lut[keys[i]];
