@@ -152,7 +152,7 @@ struct GradientScan {
 // One pass over the view.  Interior pixels (1-pixel border skipped) feed the
 // LUT/cell sums and key histogram; the intensity histogram covers all pixels.
 // Outputs are accumulated into (callers zero them).
-// `simd` caps the row kernels: 0 portable scalar, 1 SSE2, 2 AVX2, 3 AVX-512
+// `simd` caps the row kernels: 0 portable scalar, 1 SSE2 (NEON on aarch64), 2 AVX2, 3 AVX-512
 // (BW + VBMI2); 2 and 3 are picked at run time when the CPU has them.  All
 // levels give identical results (tests compare them); the default is the best
 // available.

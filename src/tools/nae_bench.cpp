@@ -226,7 +226,11 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks(&reporter);
   benchmark::Shutdown();
 
+#if defined(__aarch64__)
+  static const char* const kLevelNames[] = {"scalar", "NEON", "AVX2", "AVX-512"};
+#else
   static const char* const kLevelNames[] = {"scalar", "SSE2", "AVX2", "AVX-512"};
+#endif
   std::printf("\nkernels: %s (NAE_SIMD_LEVEL=0..3 caps it)\n", kLevelNames[nae::detail::active_simd_level()]);
   std::printf("\nmedian CPU time of this thread.  Two floors, each a plain read of every frame byte:\n"
               "  floor      = the same frame re-read, so it sits in L2/L3 (an in-cache floor);\n"
