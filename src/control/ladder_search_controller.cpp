@@ -456,8 +456,9 @@ bool LadderSearchController::ladder_done(const Point& last) const {
 
 bool LadderSearchController::past_best(const Point& last) const {
   const Point& b = *best_point();
-  const bool beyond = direction_ > 0 ? last.mean() > std::max(params_.past_peak_mean_climbing, b.mean())
-                                     : last.mean() < std::min(params_.past_peak_mean_descending, b.mean());
+  const bool beyond = direction_ > 0
+                          ? last.mean() > std::max(params_.past_peak_mean_climbing, b.mean())
+                          : last.mean() < std::min(params_.past_peak_mean_descending, b.mean());
   if (!beyond) return false;
   const double exposure_stops = std::fabs(last.stops - b.stops);
   const double mean_stops = std::fabs(stops_to_mean(b.mean(), last.mean()));

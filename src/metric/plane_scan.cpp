@@ -185,10 +185,12 @@ struct TapsNeon {
   int16x8_t l, m, r;
 };
 inline TapsNeon load_taps_neon(const std::uint8_t* p) {
-  return {vreinterpretq_s16_u16(vmovl_u8(vld1_u8(p))), vreinterpretq_s16_u16(vmovl_u8(vld1_u8(p + 1))),
+  return {vreinterpretq_s16_u16(vmovl_u8(vld1_u8(p))),
+          vreinterpretq_s16_u16(vmovl_u8(vld1_u8(p + 1))),
           vreinterpretq_s16_u16(vmovl_u8(vld1_u8(p + 2)))};
 }
-inline void sobel_neon(const TapsNeon& a, const TapsNeon& b, const TapsNeon& c, int16x8_t& gx, int16x8_t& gy) {
+inline void sobel_neon(const TapsNeon& a, const TapsNeon& b, const TapsNeon& c, int16x8_t& gx,
+                       int16x8_t& gy) {
   const int16x8_t right = vaddq_s16(vaddq_s16(a.r, c.r), vaddq_s16(b.r, b.r));
   const int16x8_t left = vaddq_s16(vaddq_s16(a.l, c.l), vaddq_s16(b.l, b.l));
   const int16x8_t bottom = vaddq_s16(vaddq_s16(c.l, c.r), vaddq_s16(c.m, c.m));
@@ -217,7 +219,8 @@ int sobel_keys_neon(const std::uint8_t* a, const std::uint8_t* b, const std::uin
   for (; i + 8 <= iw; i += 8) {
     int16x8_t gx, gy;
     sobel_neon(load_taps_neon(a + i), load_taps_neon(b + i), load_taps_neon(c + i), gx, gy);
-    const int32x4_t lo = vmlal_s16(vmull_s16(vget_low_s16(gx), vget_low_s16(gx)), vget_low_s16(gy), vget_low_s16(gy));
+    const int32x4_t lo = vmlal_s16(vmull_s16(vget_low_s16(gx), vget_low_s16(gx)), vget_low_s16(gy),
+                                   vget_low_s16(gy));
     const int32x4_t hi = vmlal_high_s16(vmull_high_s16(gx, gx), gy, gy);
     // Keys are < 65536 (key_of(kMaxM2) = 64768): narrowing keeps them.
     vst1q_u16(keys + i, vcombine_u16(vmovn_u32(key_neon(lo)), vmovn_u32(key_neon(hi))));
@@ -246,7 +249,8 @@ int count_below_neon(const std::uint16_t* keys, int n, std::uint32_t lo, std::ui
 
 // noise_row_sse2 in NEON (the same 16-bit exactness argument, kNoise16MaxThreshold).
 int noise_row_neon(const std::uint8_t* a, const std::uint8_t* b, const std::uint8_t* c, int iw,
-                   std::uint32_t thr16, int tl, int th, std::uint64_t& sum_out, std::uint64_t& cnt_out) {
+                   std::uint32_t thr16, int tl, int th, std::uint64_t& sum_out,
+                   std::uint64_t& cnt_out) {
   const int16x8_t clamp = vdupq_n_s16(181);
   const uint16x8_t thr = vdupq_n_u16(static_cast<std::uint16_t>(thr16));
   const int16x8_t lo = vdupq_n_s16(static_cast<short>(tl - 1));
@@ -257,13 +261,15 @@ int noise_row_neon(const std::uint8_t* a, const std::uint8_t* b, const std::uint
     // uint32 lanes: at most 2 * 4080 per lane per step, flushed every 4096 steps.
     uint32x4_t acc_sum = vdupq_n_u32(0), acc_cnt = vdupq_n_u32(0);
     for (int steps = 0; steps < 4096 && i + 8 <= iw; ++steps, i += 8) {
-      const TapsNeon ta = load_taps_neon(a + i), tb = load_taps_neon(b + i), tc = load_taps_neon(c + i);
+      const TapsNeon ta = load_taps_neon(a + i), tb = load_taps_neon(b + i),
+                     tc = load_taps_neon(c + i);
       int16x8_t gx, gy;
       sobel_neon(ta, tb, tc, gx, gy);
       const uint16x8_t ax = vreinterpretq_u16_s16(vminq_s16(vabsq_s16(gx), clamp));
       const uint16x8_t ay = vreinterpretq_u16_s16(vminq_s16(vabsq_s16(gy), clamp));
       const uint16x8_t m2 = vmlaq_u16(vmulq_u16(ax, ax), ay, ay);  // <= 65522
-      const uint16x8_t take = vandq_u16(vcleq_u16(m2, thr), vandq_u16(vcgtq_s16(tb.m, lo), vcltq_s16(tb.m, hi)));
+      const uint16x8_t take =
+          vandq_u16(vcleq_u16(m2, thr), vandq_u16(vcgtq_s16(tb.m, lo), vcltq_s16(tb.m, hi)));
       const uint16x8_t ar = vandq_u16(vreinterpretq_u16_s16(immerkaer_neon(ta, tb, tc)), take);
       acc_sum = vpadalq_u16(acc_sum, ar);
       acc_cnt = vpadalq_u16(acc_cnt, vandq_u16(take, one));
@@ -465,8 +471,8 @@ const PackTable kPackTable;
 #if defined(NAE_HAVE_NEON_KERNELS)
 // select_keys_avx2 in NEON, 8 keys a step: appends the keys k with lo < k <= hi of
 // keys[0, n) to out (room for n + 8), in order.  Returns the number of keys read.
-int select_keys_neon(const std::uint16_t* keys, int n, std::uint32_t lo, std::uint32_t hi, std::uint16_t* out,
-                     std::size_t& m) {
+int select_keys_neon(const std::uint16_t* keys, int n, std::uint32_t lo, std::uint32_t hi,
+                     std::uint16_t* out, std::size_t& m) {
   const bool upper = hi < 0xFFFFu;
   const uint16x8_t lo_v = vdupq_n_u16(static_cast<std::uint16_t>(lo));
   const uint16x8_t hi_v = vdupq_n_u16(static_cast<std::uint16_t>(upper ? hi : 0xFFFFu));
@@ -1277,7 +1283,8 @@ NoiseSums scan_noise(const ImageView& v, std::uint32_t m2_max, int tau_low, int 
       i += noise_row_sse2(a + i, b + i, c + i, iw - i, thr16, tau_low, tau_high, out.sum_abs,
                           out.count);
 #elif defined(NAE_HAVE_NEON_KERNELS)
-    if (level16 >= 1) i = noise_row_neon(a, b, c, iw, thr16, tau_low, tau_high, out.sum_abs, out.count);
+    if (level16 >= 1)
+      i = noise_row_neon(a, b, c, iw, thr16, tau_low, tau_high, out.sum_abs, out.count);
 #endif
     noise_row_scalar(a, b, c, i, iw, m2_max, tau_low, tau_high, out.sum_abs, out.count);
   }

@@ -314,8 +314,8 @@ TEST(LadderSearch, FindsAnOptimumRightBelowTheClippingCliff) {
 // Those dim-looking rungs must not count as "past the best": their mean hardly moved.
 double clipped_objects_score(double u, double v) {
   const double b = cliff_b(u, v);
-  return 0.3 + 0.17 * std::exp(-std::pow((b - 10.2) / 0.8, 2.0)) + 0.9 * std::exp(-std::pow((b - 5.3) / 0.7, 2.0)) -
-         0.1 * v;
+  return 0.3 + 0.17 * std::exp(-std::pow((b - 10.2) / 0.8, 2.0)) +
+         0.9 * std::exp(-std::pow((b - 5.3) / 0.7, 2.0)) - 0.1 * v;
 }
 
 FakeCamera clipped_objects_camera(ExposureGain start) {
@@ -338,7 +338,8 @@ TEST(LadderSearch, DescendsThroughRungsWhoseMeanHardlyMoves) {
   ASSERT_NEAR(cam.mean_of(first), 135.0, 1.0);
   ASSERT_LT(cam.mean_of(third), 140.0);
   ASSERT_LT(std::fabs(stops_to_mean(cam.mean_of(first), cam.mean_of(third))), 0.25 * 3.0);
-  ASSERT_LT(clipped_objects_score(cam.u(third), cam.v(third)), clipped_objects_score(cam.u(first), cam.v(first)) - 0.1);
+  ASSERT_LT(clipped_objects_score(cam.u(third), cam.v(third)),
+            clipped_objects_score(cam.u(first), cam.v(first)) - 0.1);
 
   LadderSearchController c(kLimits);
   const test::RunResult r = test::run(c, cam, 200, kLimits);

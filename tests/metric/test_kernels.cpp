@@ -148,7 +148,8 @@ TEST(Kernels, DispatchLevelFitsTheArchitecture) {
   EXPECT_LE(detail::active_simd_level(), 3);
 #elif defined(__aarch64__) && defined(__ARM_NEON)
   // NEON is part of aarch64: level 1 (the SSE2 level's kernels in NEON) unless capped.
-  EXPECT_EQ(detail::active_simd_level(), std::getenv("NAE_SIMD_LEVEL") && std::getenv("NAE_SIMD_LEVEL")[0] == '0' ? 0 : 1);
+  EXPECT_EQ(detail::active_simd_level(),
+            std::getenv("NAE_SIMD_LEVEL") && std::getenv("NAE_SIMD_LEVEL")[0] == '0' ? 0 : 1);
 #else
   EXPECT_EQ(detail::active_simd_level(), 0);
 #endif

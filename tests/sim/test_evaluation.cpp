@@ -120,9 +120,9 @@ TEST(Evaluation, MedianScoreSkipsInvalidPoints) {
 TEST(Evaluation, NeighbourDropTellsAPeakFromACliff) {
   const std::vector<bool> all(21, true);
   // A smooth hill: best 10 at (exposure 2, gain 1), neighbours 7..9, median 2.
-  const std::vector<double> hill{1, 7, 8, 7, 2, 1, 1,  //
+  const std::vector<double> hill{1, 7, 8,  7, 2, 1, 1,  //
                                  2, 8, 10, 9, 3, 1, 1,  //
-                                 1, 7, 8, 7, 2, 1, 1};
+                                 1, 7, 8,  7, 2, 1, 1};
   const SweepResult smooth = surface(hill, all);
   ASSERT_EQ(smooth.best_index, 9u);
   ASSERT_DOUBLE_EQ(median_valid_score(smooth), 2.0);
@@ -130,7 +130,8 @@ TEST(Evaluation, NeighbourDropTellsAPeakFromACliff) {
   // The same best with a cliff one step brighter: that neighbour falls below the median.
   std::vector<double> cliff = hill;
   cliff[10] = -3;
-  EXPECT_NEAR(drop_of(cliff, all), (10.0 + 3.0) / (10.0 - median_valid_score(surface(cliff, all))), 1e-12);
+  EXPECT_NEAR(drop_of(cliff, all), (10.0 + 3.0) / (10.0 - median_valid_score(surface(cliff, all))),
+              1e-12);
   EXPECT_GT(drop_of(cliff, all), 1.0);
   // An unrankable neighbour counts as a cliff (exactly 1); one that is not adjacent does not.
   std::vector<bool> hole = all;
