@@ -8,6 +8,7 @@ for and absent with --bench-rescore-seeds 0, that its counts agree with the per-
 that the table script counts the same runs the bench printed (its miss reasons included),
 and that the defaults docs/benchmarks.md quotes for the re-scoring are the bench's.
 """
+import importlib.util
 import json
 import math
 import os
@@ -106,6 +107,21 @@ def main():
         misses = sum(1 for r in rs if not (r["gap"] <= 0.02 and r["gap_vs_median"] <= 0.10))
         check(cells[2] == str(misses), f"{cells[1]}: gap misses cell {cells[2]} != {misses}")
         check(sum(int(c) for c in cells[3:]) == misses, f"{cells[1]}: miss reasons do not add up: {row}")
+    # miss_reason's order on hand-made runs: white best, then cliff, then re-scored, then other.
+    spec = importlib.util.spec_from_file_location("bench_table", table)
+    bt = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bt)
+    miss = {"gap": 0.05, "gap_vs_median": 0.2, "gap_rescored": 0.01, "gap_vs_median_rescored": 0.05}
+    cases = [({"best_mean": 240.0, "best_neighbour_drop": 2.0}, bt.REASONS[0]),
+             ({"best_mean": 235.0, "best_neighbour_drop": 1.0}, bt.REASONS[1]),
+             ({"best_mean": 120.0, "best_neighbour_drop": 0.99}, bt.REASONS[2]),
+             ({"best_mean": 120.0, "best_neighbour_drop": 0.5, "gap_rescored": 0.03}, bt.REASONS[3]),
+             ({"best_mean": 120.0}, bt.REASONS[2])]
+    for extra, want in cases:
+        run = dict(miss, **extra)
+        check(bt.miss_reason(run) == want, f"miss_reason({extra}) = {bt.miss_reason(run)}, want {want}")
+    plain = {k: v for k, v in miss.items() if "rescored" not in k}
+    check(bt.miss_reason(plain) == bt.REASONS[3], "a run without re-scored gaps is 'other'")
     # The white-frame threshold is the metric's tau_high.
     header = os.path.join(os.path.dirname(os.path.abspath(table)), "..", "src", "metric", "noise_estimator.hpp")
     with open(header) as f:
