@@ -10,8 +10,8 @@ bounds of issue 15 (2 % and 10 %), the same against the re-scored best (fields *
 nae-sim --bench-rescore-seeds), runs inside the [0.6, 1.6] brightness band after frame 10,
 the extreme mean ratios, runs that moved after converging and stale frames.  --misses also
 lists the runs outside a bound and sorts the gap misses by what the sweep says of its best
-point (miss_reason below), one more row per (size, controller).  The figures in docs/benchmarks.md's issue-15 tables come
-from this script.
+point (miss_reason below), one more row per (size, controller).  The figures in
+docs/benchmarks.md's issue-15 tables come from this script.
 """
 import json
 import statistics
