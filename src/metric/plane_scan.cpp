@@ -473,9 +473,10 @@ const PackTable kPackTable;
 // keys[0, n) to out (room for n + 8), in order.  Returns the number of keys read.
 int select_keys_neon(const std::uint16_t* keys, int n, std::uint32_t lo, std::uint32_t hi,
                      std::uint16_t* out, std::size_t& m) {
-  const bool upper = hi < 0xFFFFu;
+  // Keys are 16-bit: hi >= 0xFFFF (the LUT's gamma cut) bounds nothing.
   const uint16x8_t lo_v = vdupq_n_u16(static_cast<std::uint16_t>(lo));
-  const uint16x8_t hi_v = vdupq_n_u16(static_cast<std::uint16_t>(upper ? hi : 0xFFFFu));
+  const uint16x8_t hi_v =
+      vdupq_n_u16(static_cast<std::uint16_t>(std::min<std::uint32_t>(hi, 0xFFFFu)));
   alignas(16) static const std::uint16_t kLaneBits[8] = {1, 2, 4, 8, 16, 32, 64, 128};
   const uint16x8_t bits = vld1q_u16(kLaneBits);
   int i = 0;
